@@ -1,0 +1,60 @@
+"""Step 7, fusion and assignment: pure functions over similarity matrices.
+
+Similarities are (tracks N, detections M) arrays in [0, 1]. :func:`fuse` takes their weighted mean, with pairs
+outside the search area made infeasible (``-inf``); :func:`assign` runs the Hungarian algorithm
+(``scipy.optimize.linear_sum_assignment``, maximising total similarity over feasible pairs) and rejects pairs
+below the match threshold. Results are returned as matches plus the unmatched on both sides.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+INFEASIBLE = -np.inf
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """``matches`` (K, 2) int rows of (track index, detection index); the rest unmatched, ascending."""
+
+    matches: np.ndarray
+    unmatched_tracks: np.ndarray
+    unmatched_detections: np.ndarray
+
+
+def fuse(terms: list[tuple[float, np.ndarray]], feasible: np.ndarray) -> np.ndarray:
+    """Weighted mean of (weight, similarity) terms; infeasible pairs become ``-inf``.
+
+    Weights are normalised by their sum, so the result stays in [0, 1] on feasible pairs.
+    """
+    total = sum(w for w, _ in terms)
+    fused = np.zeros(feasible.shape)
+    for w, sim in terms:
+        fused += (w / total) * sim
+    return np.where(feasible, fused, INFEASIBLE)
+
+
+def assign(similarity: np.ndarray, threshold: float) -> Assignment:
+    """Optimal one-to-one assignment maximising the summed similarity; pairs below ``threshold`` rejected.
+
+    Infeasible (``-inf``) or below-threshold pairs never match. Only rows and columns with at least one
+    acceptable pair enter the solver, which keeps it small.
+    """
+    n, m = similarity.shape
+    ok = similarity >= threshold
+    rows = np.flatnonzero(ok.any(axis=1))
+    cols = np.flatnonzero(ok.any(axis=0))
+    matches = np.zeros((0, 2), dtype=np.int64)
+    if len(rows) and len(cols):
+        sub = similarity[np.ix_(rows, cols)]
+        sub_ok = ok[np.ix_(rows, cols)]
+        # below-threshold pairs get a cost no acceptable pair can be traded for, then are dropped
+        cost = np.where(sub_ok, -sub, 1e6)
+        r, c = linear_sum_assignment(cost)
+        keep = sub_ok[r, c]
+        matches = np.stack([rows[r[keep]], cols[c[keep]]], axis=1).astype(np.int64)
+    unmatched_t = np.setdiff1d(np.arange(n), matches[:, 0], assume_unique=True)
+    unmatched_d = np.setdiff1d(np.arange(m), matches[:, 1], assume_unique=True)
+    return Assignment(matches, unmatched_t, unmatched_d)

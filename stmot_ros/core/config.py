@@ -1,0 +1,268 @@
+"""The tracker's one configuration: a typed, validated, frozen dataclass, loadable from YAML.
+
+Every number the frame loop uses lives here, with its unit and valid range in :data:`FIELD_SPECS`, so the
+ROS node can declare each field once as a parameter with a description and a range. Two presets ship:
+
+* ``default`` — the settings measured best on the shared MOT15 sequences (README, "Results").
+* ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
+  (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
+  confidence threshold, no IoU term, no second pass, no adaptive score threshold.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from stmot_ros.core.appearance import histogram_dim
+from stmot_ros.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """Description and closed range [low, high] of one config field (None bound = open)."""
+
+    description: str
+    low: float | None = None
+    high: float | None = None
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """All tunable values of :class:`stmot_ros.core.tracker.Tracker`. Units are in :data:`FIELD_SPECS`."""
+
+    # 1. detection clean-up
+    min_confidence: float = -1e9
+    adaptive_confidence: bool = True
+    high_score_quantile: float = 0.35
+    low_score_quantile: float = 0.05
+    score_window: int = 500
+    nms_iou: float = 0.6
+    min_box_height: float = 0.0
+    # 2. time and space calibration
+    safe_distance: float = 50.0
+    # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
+    std_position: float = 1.0 / 20.0
+    std_velocity: float = 1.0 / 160.0
+    std_measurement: float = 1.0 / 20.0
+    # 4. search area: radius = (base + growth * N) * predicted box height, capped at radius_max * height
+    search_radius_base: float = 1.0
+    search_radius_growth: float = 0.25
+    search_radius_max: float = 3.0
+    # 5-6. features
+    spatial: bool = True
+    temporal: bool = True
+    motion: bool = True
+    hist_bins_hue: int = 8
+    hist_bins_sat: int = 4
+    hist_bins_val: int = 4
+    hist_stripes: int = 1
+    feature_history: int = 10
+    ilda_components: int = 8
+    ilda_regularization: float = 1.0
+    ilda_blend: float = 0.5
+    flow_width: int = 160
+    flow_alpha: float = 0.1
+    flow_iterations: int = 20
+    hof_bins: int = 8
+    hof_sigma: float = 0.5
+    # 7. fusion and assignment
+    weight_spatial: float = 0.3
+    weight_temporal: float = 0.1
+    weight_motion: float = 0.6
+    match_threshold: float = 0.3
+    second_pass: bool = True
+    second_pass_iou: float = 0.4
+    min_hits: int = 3
+    max_age: int = 30
+    max_age_tentative: int = 1
+    report_max_misses: int = 0
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def replace(self, **changes: Any) -> TrackerConfig:
+        """A copy with ``changes`` applied and validated."""
+        return from_mapping({**to_mapping(self), **changes})
+
+    @property
+    def hist_bins(self) -> tuple[int, int, int]:
+        """(hue, saturation, value) bin counts of the colour histogram."""
+        return (self.hist_bins_hue, self.hist_bins_sat, self.hist_bins_val)
+
+    @property
+    def feature_dim(self) -> int:
+        """Length of one colour histogram (joint hue x saturation, then value; per stripe)."""
+        return histogram_dim(self.hist_bins, stripes=self.hist_stripes)
+
+
+FIELD_SPECS: dict[str, FieldSpec] = {
+    "min_confidence": FieldSpec("Detections scoring below this are dropped before anything else (detector units)."),
+    "adaptive_confidence": FieldSpec(
+        "Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), "
+        "because score scales differ between detectors and scenes; when false, min_confidence alone is used."),
+    "high_score_quantile": FieldSpec(
+        "Quantile of recent scores above which a detection is 'high' (first pass, may start tracks).", 0.0, 1.0),
+    "low_score_quantile": FieldSpec(
+        "Quantile of recent scores below which a detection is discarded; between low and high it may only "
+        "extend an existing track in the second pass.", 0.0, 1.0),
+    "score_window": FieldSpec("Number of most recent detection scores the quantiles are taken over.", 1, 1e6),
+    "nms_iou": FieldSpec("Non-maximum suppression IoU threshold; 1 disables NMS.", 0.0, 1.0),
+    "min_box_height": FieldSpec("Detections lower than this (pixels) are dropped.", 0.0, 1e5),
+    "safe_distance": FieldSpec(
+        "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
+        "(only when a camera model and ego pose are available).", 0.0, 1e5),
+    "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
+                              1e-6, 10.0),
+    "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),
+    "std_measurement": FieldSpec("Kalman measurement std, fraction of box height.", 1e-6, 10.0),
+    "search_radius_base": FieldSpec("Search circle radius when just associated, in predicted box heights.",
+                                    0.0, 100.0),
+    "search_radius_growth": FieldSpec("Growth of the search radius per unassociated frame, in box heights.",
+                                      0.0, 100.0),
+    "search_radius_max": FieldSpec("Cap on the search radius, in box heights.", 0.0, 100.0),
+    "spatial": FieldSpec("Use the spatial feature (ILDA-weighted colour histogram) in association."),
+    "temporal": FieldSpec("Use the temporal feature (histogram of Horn-Schunck optical flow) in association."),
+    "motion": FieldSpec("Use the motion term (IoU of the Kalman-predicted box) in association."),
+    "hist_bins_hue": FieldSpec("Hue bins of the colour histogram.", 1, 180),
+    "hist_bins_sat": FieldSpec("Saturation bins of the colour histogram.", 1, 256),
+    "hist_bins_val": FieldSpec("Value bins of the colour histogram.", 1, 256),
+    "hist_stripes": FieldSpec("Horizontal bands per box with a histogram each (2 = upper/lower body).", 1, 8),
+    "feature_history": FieldSpec("Frames over which a track's spatial/temporal model is averaged.", 1, 10000),
+    "ilda_components": FieldSpec("Discriminant directions ILDA keeps.", 1, 1000),
+    "ilda_regularization": FieldSpec("Ridge added to the within-class scatter, relative to its mean trace.",
+                                     0.0, 1e6),
+    "ilda_blend": FieldSpec("Mix of ILDA weights into the histogram weighting: 0 = plain histogram, 1 = pure "
+                            "ILDA weights.", 0.0, 1.0),
+    "flow_width": FieldSpec("Width (pixels) of the grey image Horn-Schunck runs on.", 16, 4096),
+    "flow_alpha": FieldSpec("Horn-Schunck smoothness weight (intensity units 0..1).", 1e-6, 1e3),
+    "flow_iterations": FieldSpec("Horn-Schunck iterations per frame.", 1, 1000),
+    "hof_bins": FieldSpec("Direction bins of the histogram of optical flow over [0, 2 pi).", 2, 360),
+    "hof_sigma": FieldSpec("Width of the Gaussian applied to the HOF Bhattacharyya distance (eq. 6).", 1e-3, 10.0),
+    "weight_spatial": FieldSpec("Fusion weight of the spatial similarity.", 0.0, 1e3),
+    "weight_temporal": FieldSpec("Fusion weight of the temporal similarity.", 0.0, 1e3),
+    "weight_motion": FieldSpec("Fusion weight of the motion (IoU) similarity.", 0.0, 1e3),
+    "match_threshold": FieldSpec("Assigned pairs whose fused similarity is below this are rejected.", 0.0, 1.0),
+    "second_pass": FieldSpec("Second association pass: low-score detections to unmatched tracks by IoU."),
+    "second_pass_iou": FieldSpec("Minimum IoU for a second-pass match.", 0.0, 1.0),
+    "min_hits": FieldSpec("Associations needed before a track is confirmed and reported.", 1, 1000),
+    "max_age": FieldSpec("Unassociated frames after which a confirmed track is removed.", 0, 100000),
+    "max_age_tentative": FieldSpec("Unassociated frames after which a tentative track is removed.", 0, 100000),
+    "report_max_misses": FieldSpec(
+        "Confirmed tracks keep being reported with their Kalman-predicted box for up to this many "
+        "unassociated frames (covers short detector misses); 0 reports only associated tracks.", 0, 100000),
+}
+
+
+def validate(cfg: TrackerConfig) -> None:
+    """Raise :class:`ConfigError` naming the first field whose type or range is wrong."""
+    for f in fields(cfg):
+        value = getattr(cfg, f.name)
+        spec = FIELD_SPECS[f.name]
+        kind = type(f.default)
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(f"{f.name}: expected true/false, got {value!r}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{f.name}: expected a number, got {value!r}")
+        if kind is int and not float(value).is_integer():
+            raise ConfigError(f"{f.name}: expected an integer, got {value!r}")
+        if not math.isfinite(float(value)):
+            raise ConfigError(f"{f.name}: must be finite, got {value!r}")
+        if spec.low is not None and value < spec.low or spec.high is not None and value > spec.high:
+            raise ConfigError(f"{f.name}: {value!r} is outside [{spec.low}, {spec.high}]")
+    if cfg.low_score_quantile > cfg.high_score_quantile:
+        raise ConfigError("low_score_quantile must not exceed high_score_quantile")
+    if cfg.search_radius_max < cfg.search_radius_base:
+        raise ConfigError("search_radius_max must be at least search_radius_base")
+    if not (cfg.spatial or cfg.temporal or cfg.motion):
+        raise ConfigError("at least one of spatial, temporal, motion must be enabled")
+    active = (cfg.weight_spatial if cfg.spatial else 0) + (cfg.weight_temporal if cfg.temporal else 0) + \
+        (cfg.weight_motion if cfg.motion else 0)
+    if active <= 0:
+        raise ConfigError("the enabled similarity terms have zero total weight")
+
+
+def to_mapping(cfg: TrackerConfig) -> dict[str, Any]:
+    """The config as a plain dict (field name -> value)."""
+    return dataclasses.asdict(cfg)
+
+
+def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerConfig:
+    """Build a config from a mapping; unknown keys and bad values raise :class:`ConfigError` naming ``source``.
+
+    Integers are accepted for float fields (``-p x:=30``) and converted; int fields accept integral floats.
+    """
+    known = {f.name: f for f in fields(TrackerConfig)}
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in known:
+            raise ConfigError(f"{source}: unknown tracker setting {key!r}")
+        kind = type(known[key].default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        elif kind is int and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        kwargs[key] = value
+    try:
+        return TrackerConfig(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "paper": {
+        "min_confidence": 20.0,
+        "adaptive_confidence": False,
+        "motion": False,
+        "weight_spatial": 0.5,
+        "weight_temporal": 0.5,
+        "weight_motion": 0.0,
+        "second_pass": False,
+        "match_threshold": 0.5,
+    },
+}
+
+
+def preset(name: str) -> TrackerConfig:
+    """The named preset (``default`` or ``paper``)."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return from_mapping(PRESETS[name], source=f"preset {name}")
+
+
+def load_config(path: str | Path | None = None, base: str = "default") -> TrackerConfig:
+    """Load a YAML file of tracker settings on top of preset ``base``.
+
+    The file is a mapping of field names to values, either at top level or under ``tracker:``; a ROS parameter
+    file (``<node>: ros__parameters: ...``) is accepted too, keeping only tracker fields.
+    """
+    cfg = preset(base)
+    if path is None:
+        return cfg
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        return cfg
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of tracker settings")
+    if "tracker" in data and isinstance(data["tracker"], dict):
+        data = data["tracker"]
+    else:
+        for value in data.values():
+            if isinstance(value, dict) and "ros__parameters" in value:
+                known = {f.name for f in fields(TrackerConfig)}
+                data = {k: v for k, v in value["ros__parameters"].items() if k in known}
+                break
+    return from_mapping({**to_mapping(cfg), **data}, source=str(path))

@@ -1,0 +1,71 @@
+"""A track: its Kalman state, life-cycle counters and feature models (the tracker's only per-object state)."""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class TrackState(enum.Enum):
+    """Life cycle: tentative until ``min_hits`` associations, then confirmed; deleted after too many misses."""
+
+    TENTATIVE = 1
+    CONFIRMED = 2
+    DELETED = 3
+
+
+class FeatureModel:
+    """Mean of the last ``history`` feature vectors (the paper's spatial / temporal model of a track)."""
+
+    def __init__(self, first: np.ndarray, history: int) -> None:
+        self._buffer = np.zeros((history, len(first)), dtype=np.float64)
+        self._count = 0
+        self.mean = np.asarray(first, dtype=np.float64).copy()
+        self.add(first)
+
+    def add(self, feature: np.ndarray) -> None:
+        self._buffer[self._count % len(self._buffer)] = feature
+        self._count += 1
+        self.mean = self._buffer[: min(self._count, len(self._buffer))].mean(axis=0)
+
+
+@dataclass
+class Track:
+    """One tracked object. ``mean`` (8,) / ``cov`` (8, 8): Kalman state in xywh pixels (see kalman_filter).
+
+    ``misses`` is N of eq. 4: frames since the last association. ``score`` is the last associated detection's
+    score; ``world_xy`` its last world position (metres, odom frame) when calibration is on.
+    """
+
+    track_id: int
+    mean: np.ndarray
+    cov: np.ndarray
+    score: float
+    state: TrackState = TrackState.TENTATIVE
+    hits: int = 1
+    age: int = 1
+    misses: int = 0
+    spatial: FeatureModel | None = None
+    temporal: FeatureModel | None = None
+    world_xy: np.ndarray | None = None
+    last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    @property
+    def is_confirmed(self) -> bool:
+        return self.state is TrackState.CONFIRMED
+
+    def box_tlwh(self) -> np.ndarray:
+        """Current Kalman box (4,) in tlwh pixels."""
+        x, y, w, h = self.mean[:4]
+        return np.array([x - w / 2.0, y - h / 2.0, w, h])
+
+
+@dataclass(frozen=True)
+class TrackOutput:
+    """A reported track in one frame: id, box (4,) tlwh pixels, score, world position (2,) m or None."""
+
+    track_id: int
+    box: np.ndarray
+    score: float
+    world_xy: np.ndarray | None = None

@@ -1,0 +1,308 @@
+"""The online spatiotemporal tracker: one :meth:`Tracker.step` per frame, as named steps.
+
+clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes) -> update -> spawn -> retire
+-> report. Each step is a function of its own module (see the package docstring); this module only orders them
+and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
+
+Choices beyond the paper (each switchable in :class:`TrackerConfig`, measured in the README):
+* a motion term, the IoU of the Kalman-predicted box with the detection, fused with the two feature terms;
+* a second association pass (ByteTrack-style): detections between the low and high score thresholds can only
+  extend unmatched confirmed tracks, by IoU;
+* adaptive score thresholds from running quantiles of the stream's scores (detection module).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from stmot_ros.core import kalman_filter as kf
+from stmot_ros.core.appearance import color_histograms, cosine_similarity
+from stmot_ros.core.association import Assignment, assign, fuse
+from stmot_ros.core.calibration import CameraModel, EgoPose, within_safe_distance, world_positions_and_distances
+from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
+from stmot_ros.core.ilda import IncrementalLDA
+from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
+                                         to_flow_grey)
+from stmot_ros.core.search_area import in_search_area, search_radii
+from stmot_ros.core.track import FeatureModel, Track, TrackOutput, TrackState
+
+STAGES = ("clean", "flow", "features", "assignment", "update")
+
+
+@dataclass(frozen=True)
+class FrameInput:
+    """One frame for the tracker.
+
+    ``detections``: boxes tlwh pixels + scores. ``image``: BGR uint8 (H, W, 3), needed by the spatial and
+    temporal features (without it they are skipped for this frame). ``camera`` and ``ego_pose``: when both are
+    given, detections are placed in the world (eqs. 2-3) and those beyond ``safe_distance`` eliminated; when
+    either is missing that step is skipped.
+    """
+
+    detections: Detections
+    image: np.ndarray | None = None
+    camera: CameraModel | None = None
+    ego_pose: EgoPose | None = None
+
+
+@dataclass
+class _Candidates:
+    """The frame's cleaned detections with their per-detection features and world positions."""
+
+    dets: Detections
+    high: np.ndarray            # bool (M,): may start tracks / enter the first pass
+    world_xy: np.ndarray | None  # (M, 2) metres or None
+    spatial: np.ndarray | None  # (M, D) colour histograms
+    temporal: np.ndarray | None  # (M, B) HOFs
+
+
+class Tracker:
+    """Online multi-object tracker. Not thread-safe; one instance per camera stream."""
+
+    def __init__(self, config: TrackerConfig) -> None:
+        self.config = config
+        self._kalman = kf.KalmanParams(config.std_position, config.std_velocity, config.std_measurement)
+        self.stage_seconds: dict[str, float] = {s: 0.0 for s in STAGES}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track and all stream statistics (e.g. when time jumps backwards)."""
+        cfg = self.config
+        self.tracks: list[Track] = []
+        self.frame_count = 0
+        self._next_id = 1
+        self._scores = ScoreQuantiles(cfg.score_window)
+        self._ilda = IncrementalLDA(cfg.feature_dim, cfg.ilda_components, cfg.ilda_regularization)
+        self._prev_grey: np.ndarray | None = None
+        self._prev_flow: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ the frame loop
+    def step(self, frame: FrameInput) -> list[TrackOutput]:
+        """Process one frame; returns the confirmed tracks associated in it."""
+        self.frame_count += 1
+        with self._timed("clean"):
+            dets, high = self._clean(frame.detections)
+            dets, high, world = self._calibrate(dets, high, frame)
+        self._predict()
+        with self._timed("flow"):
+            flow = self._flow(frame.image)
+        with self._timed("features"):
+            cand = self._features(dets, high, world, frame.image, flow)
+        with self._timed("assignment"):
+            first, second = self._associate(cand)
+        with self._timed("update"):
+            self._update(first, cand, np.flatnonzero(cand.high))
+            if second is not None:
+                self._update(second[0], cand, second[1], features=False)
+            self._spawn(cand, first, second)
+            self._retire()
+        return self._report()
+
+    def _timed(self, stage: str) -> _StageTimer:
+        return _StageTimer(self.stage_seconds, stage)
+
+    # ------------------------------------------------------------------ 1. clean
+    def _clean(self, raw: Detections) -> tuple[Detections, np.ndarray]:
+        cfg = self.config
+        dets = raw.select(valid_mask(raw, cfg.min_box_height))
+        dets = dets.select(dets.scores >= cfg.min_confidence)
+        if cfg.adaptive_confidence:
+            self._scores.add(dets.scores)
+            low, high = self._scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile,
+                                                cfg.min_confidence)
+        else:
+            low = high = cfg.min_confidence
+        dets = dets.select(dets.scores >= low)
+        dets = dets.select(nms(dets.boxes, dets.scores, cfg.nms_iou))
+        return dets, dets.scores >= high
+
+    # ------------------------------------------------------------------ 2. calibrate
+    def _calibrate(self, dets: Detections, high: np.ndarray,
+                   frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None]:
+        """Eqs. 2-3 and the safe-distance circle; skipped (world None) without a camera model or ego pose."""
+        if frame.camera is None or frame.ego_pose is None:
+            return dets, high, None
+        world, dist = world_positions_and_distances(dets.boxes, frame.camera, frame.ego_pose)
+        keep = within_safe_distance(dist, self.config.safe_distance)
+        return dets.select(keep), high[keep], world[keep]
+
+    # ------------------------------------------------------------------ 3. predict
+    def _predict(self) -> None:
+        if not self.tracks:
+            return
+        mean, cov = kf.predict(np.stack([t.mean for t in self.tracks]),
+                               np.stack([t.cov for t in self.tracks]), self._kalman)
+        for i, t in enumerate(self.tracks):
+            t.mean, t.cov = mean[i], cov[i]
+            t.age += 1
+            t.misses += 1
+
+    # ------------------------------------------------------------------ 5-6. features
+    def _flow(self, image: np.ndarray | None) -> FlowField | None:
+        cfg = self.config
+        if not cfg.temporal or image is None:
+            return None
+        grey = to_flow_grey(image, cfg.flow_width)
+        prev = self._prev_grey
+        self._prev_grey = grey
+        if prev is None or prev.shape != grey.shape:
+            self._prev_flow = None
+            return None
+        flow = horn_schunck(prev, grey, cfg.flow_alpha, cfg.flow_iterations, init=self._prev_flow)
+        self._prev_flow = flow
+        return FlowField.from_flow(flow, grid_scale(image.shape, grey.shape), cfg.hof_bins)
+
+    def _features(self, dets: Detections, high: np.ndarray, world: np.ndarray | None,
+                  image: np.ndarray | None, flow: FlowField | None) -> _Candidates:
+        cfg = self.config
+        spatial = temporal = None
+        if cfg.spatial and image is not None and len(dets):
+            spatial = color_histograms(image, dets.boxes, cfg.hist_bins, stripes=cfg.hist_stripes)
+        if flow is not None and len(dets):
+            temporal = flow.hof(dets.boxes)
+        return _Candidates(dets, high, world, spatial, temporal)
+
+    # ------------------------------------------------------------------ 4 + 7. gate, score, assign
+    def _associate(self, cand: _Candidates) -> tuple[Assignment, tuple[Assignment, np.ndarray] | None]:
+        cfg = self.config
+        high_idx = np.flatnonzero(cand.high)
+        first = assign(self._similarity(cand, high_idx), cfg.match_threshold)
+        if not cfg.second_pass:
+            return first, None
+        low_idx = np.flatnonzero(~cand.high)
+        rest = [i for i in first.unmatched_tracks if self.tracks[i].is_confirmed]
+        if not len(low_idx) or not rest:
+            return first, None
+        rest_idx = np.asarray(rest, dtype=np.int64)
+        boxes = np.stack([self.tracks[i].box_tlwh() for i in rest_idx])
+        iou = iou_matrix(boxes, cand.dets.boxes[low_idx])
+        sub = assign(np.where(iou >= cfg.second_pass_iou, iou, -np.inf), cfg.second_pass_iou)
+        matches = np.stack([rest_idx[sub.matches[:, 0]], sub.matches[:, 1]], axis=1) if len(sub.matches) \
+            else sub.matches
+        return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx)
+
+    def _similarity(self, cand: _Candidates, det_idx: np.ndarray) -> np.ndarray:
+        """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4)."""
+        cfg = self.config
+        n, m = len(self.tracks), len(det_idx)
+        if n == 0 or m == 0:
+            return np.zeros((n, m))
+        means = np.stack([t.mean for t in self.tracks])
+        misses = np.array([t.misses - 1 for t in self.tracks], dtype=np.float64)  # before this frame
+        boxes = cand.dets.boxes[det_idx]
+        centres = boxes[:, :2] + boxes[:, 2:] / 2.0
+        radii = search_radii(means[:, 3], misses, cfg.search_radius_base, cfg.search_radius_growth,
+                             cfg.search_radius_max)
+        feasible = in_search_area(means[:, :2], radii, centres)
+        terms: list[tuple[float, np.ndarray]] = []
+        if cfg.motion:
+            terms.append((cfg.weight_motion, iou_matrix(kf.xywh_to_tlwh(means[:, :4]), boxes)))
+        if cfg.spatial and cand.spatial is not None:
+            models = np.stack([t.spatial.mean if t.spatial is not None else np.zeros(cfg.feature_dim)
+                               for t in self.tracks])
+            weights = self._ilda.feature_weights(cfg.ilda_blend)
+            terms.append((cfg.weight_spatial, cosine_similarity(models, cand.spatial[det_idx], weights)))
+        if cfg.temporal and cand.temporal is not None:
+            uniform = np.full(cfg.hof_bins, 1.0 / cfg.hof_bins)
+            models = np.stack([t.temporal.mean if t.temporal is not None else uniform for t in self.tracks])
+            terms.append((cfg.weight_temporal, bhattacharyya_similarity(models, cand.temporal[det_idx],
+                                                                        cfg.hof_sigma)))
+        if not terms:  # features unavailable this frame: fall back to the search circle alone
+            terms.append((1.0, np.ones((n, m))))
+        return fuse(terms, feasible)
+
+    # ------------------------------------------------------------------ update, spawn, retire
+    def _update(self, result: Assignment, cand: _Candidates, det_idx: np.ndarray, features: bool = True) -> None:
+        if not len(result.matches):
+            return
+        cfg = self.config
+        ti, di = result.matches[:, 0], det_idx[result.matches[:, 1]]
+        tracks = [self.tracks[i] for i in ti]
+        mean, cov = kf.update(np.stack([t.mean for t in tracks]), np.stack([t.cov for t in tracks]),
+                              kf.tlwh_to_xywh(cand.dets.boxes[di]), self._kalman)
+        for k, (t, d) in enumerate(zip(tracks, di)):
+            t.mean, t.cov = mean[k], cov[k]
+            t.hits += 1
+            t.misses = 0
+            t.score = float(cand.dets.scores[d])
+            t.last_box = cand.dets.boxes[d]
+            if cand.world_xy is not None:
+                t.world_xy = cand.world_xy[d]
+            if t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits:
+                t.state = TrackState.CONFIRMED
+            if features:
+                self._add_features(t, cand, d)
+        if features and cand.spatial is not None:
+            self._ilda.solve()
+
+    def _add_features(self, track: Track, cand: _Candidates, d: int) -> None:
+        cfg = self.config
+        if cand.spatial is not None:
+            if track.spatial is None:
+                track.spatial = FeatureModel(cand.spatial[d], cfg.feature_history)
+            else:
+                track.spatial.add(cand.spatial[d])
+            self._ilda.update(track.track_id, cand.spatial[d])
+        if cand.temporal is not None:
+            if track.temporal is None:
+                track.temporal = FeatureModel(cand.temporal[d], cfg.feature_history)
+            else:
+                track.temporal.add(cand.temporal[d])
+
+    def _spawn(self, cand: _Candidates, first: Assignment,
+               second: tuple[Assignment, np.ndarray] | None) -> None:
+        cfg = self.config
+        high_idx = np.flatnonzero(cand.high)
+        new = high_idx[first.unmatched_detections]
+        if not len(new):
+            return
+        mean, cov = kf.initiate(kf.tlwh_to_xywh(cand.dets.boxes[new]), self._kalman)
+        for k, d in enumerate(new):
+            t = Track(self._next_id, mean[k], cov[k], float(cand.dets.scores[d]), last_box=cand.dets.boxes[d])
+            self._next_id += 1
+            if cfg.min_hits <= 1:
+                t.state = TrackState.CONFIRMED
+            if cand.world_xy is not None:
+                t.world_xy = cand.world_xy[d]
+            self._add_features(t, cand, d)
+            self.tracks.append(t)
+
+    def _retire(self) -> None:
+        cfg = self.config
+        alive: list[Track] = []
+        for t in self.tracks:
+            limit = cfg.max_age if t.is_confirmed else cfg.max_age_tentative
+            if t.misses > limit:
+                t.state = TrackState.DELETED
+                self._ilda.remove_class(t.track_id)
+            else:
+                alive.append(t)
+        self.tracks = alive
+
+    def _report(self) -> list[TrackOutput]:
+        limit = self.config.report_max_misses
+        return [TrackOutput(t.track_id, t.box_tlwh(), t.score, t.world_xy)
+                for t in self.tracks if t.is_confirmed and t.misses <= limit]
+
+    def live_tracks(self) -> Iterator[Track]:
+        """Tracks not yet removed (tentative and confirmed)."""
+        return iter(self.tracks)
+
+
+class _StageTimer:
+    """Adds the wall time of a ``with`` block to ``totals[stage]`` (seconds)."""
+
+    __slots__ = ("_totals", "_stage", "_t0")
+
+    def __init__(self, totals: dict[str, float], stage: str) -> None:
+        self._totals, self._stage, self._t0 = totals, stage, 0.0
+
+    def __enter__(self) -> None:
+        self._t0 = time.perf_counter()
+
+    def __exit__(self, *exc: object) -> None:
+        self._totals[self._stage] += time.perf_counter() - self._t0

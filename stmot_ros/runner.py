@@ -1,0 +1,104 @@
+"""Run the tracker over MOTChallenge sequences: the library behind ``stmot track`` and ``stmot bench``.
+
+Typed functions with no printing; the CLI adds progress bars and tables.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
+from stmot_ros.mot15 import MOTSequence, write_mot_results
+
+
+def needs_images(cfg: TrackerConfig) -> bool:
+    """True when the config uses an image feature (spatial or temporal)."""
+    return cfg.spatial or cfg.temporal
+
+
+@dataclass(frozen=True)
+class TrackRun:
+    """Result of tracking one sequence: MOTChallenge rows (K, 7) frame,id,x,y,w,h,score and timing."""
+
+    name: str
+    rows: np.ndarray
+    frames: int
+    tracker_seconds: float
+    total_seconds: float
+
+    @property
+    def fps(self) -> float:
+        """Tracker-only frames per second (image decoding excluded)."""
+        return self.frames / self.tracker_seconds if self.tracker_seconds > 0 else float("inf")
+
+
+def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
+                   on_frame: Callable[[int], None] | None = None,
+                   images: dict[int, np.ndarray] | None = None) -> TrackRun:
+    """Track every frame of ``seq``; images are decoded on the fly unless ``images`` holds them already."""
+    tracker = Tracker(cfg)
+    use_images = needs_images(cfg)
+    rows: list[tuple[float, ...]] = []
+    tracker_time = 0.0
+    t_start = time.perf_counter()
+    for frame in seq.frames():
+        image = None
+        if use_images:
+            image = images[frame] if images is not None else seq.read_image(frame)
+        t0 = time.perf_counter()
+        outputs = tracker.step(FrameInput(seq.detections[frame], image))
+        tracker_time += time.perf_counter() - t0
+        for o in outputs:
+            rows.append((frame, o.track_id, *o.box, o.score))
+        if on_frame is not None:
+            on_frame(frame)
+    total = time.perf_counter() - t_start
+    arr = np.array(rows, dtype=np.float64).reshape(-1, 7)
+    return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total)
+
+
+def save_run(run: TrackRun, out_dir: Path) -> Path:
+    """Write ``out_dir/<sequence>.txt`` in MOTChallenge format; returns the path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{run.name}.txt"
+    write_mot_results(path, run.rows)
+    return path
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    """Median tracker frames/s with features on and off, and median per-stage milliseconds per frame."""
+
+    fps: float
+    fps_no_features: float
+    stages_ms: dict[str, float]
+
+    def to_json(self) -> dict[str, object]:
+        return {"fps": self.fps, "fps_no_features": self.fps_no_features, "stages_ms": self.stages_ms}
+
+
+def bench_sequence(seq: MOTSequence, cfg: TrackerConfig, repeats: int = 3) -> BenchResult:
+    """Time the tracker on ``seq`` with images decoded beforehand; medians over ``repeats`` runs."""
+    images = {f: seq.read_image(f) for f in seq.frames()} if needs_images(cfg) else None
+    dets = {f: seq.detections[f] for f in seq.frames()}
+    no_features = cfg.replace(spatial=False, temporal=False, motion=True)
+
+    def one(c: TrackerConfig, imgs: dict[int, np.ndarray] | None) -> tuple[float, dict[str, float]]:
+        tracker = Tracker(c)
+        t0 = time.perf_counter()
+        for f in seq.frames():
+            tracker.step(FrameInput(dets[f], None if imgs is None else imgs[f]))
+        elapsed = time.perf_counter() - t0
+        n = len(seq.frames())
+        return n / elapsed, {s: 1000.0 * tracker.stage_seconds[s] / n for s in STAGES}
+
+    full = [one(cfg, images) for _ in range(repeats)]
+    bare = [one(no_features, None)[0] for _ in range(repeats)]
+    stages = {s: statistics.median(r[1][s] for r in full) for s in STAGES}
+    return BenchResult(statistics.median(r[0] for r in full), statistics.median(bare), stages)

@@ -1,0 +1,63 @@
+"""The frozen config: validation, presets, YAML loading (plain, tracker: and ros__parameters forms)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from stmot_ros.core.config import FIELD_SPECS, TrackerConfig, from_mapping, load_config, preset
+from stmot_ros.errors import ConfigError
+
+
+def test_every_field_has_a_spec() -> None:
+    import dataclasses
+    assert {f.name for f in dataclasses.fields(TrackerConfig)} == set(FIELD_SPECS)
+
+
+def test_frozen_and_replace_validates() -> None:
+    cfg = TrackerConfig()
+    with pytest.raises(dataclasses_frozen_error()):
+        cfg.min_hits = 5  # type: ignore[misc]
+    with pytest.raises(ConfigError, match="nms_iou"):
+        cfg.replace(nms_iou=1.5)
+
+
+def dataclasses_frozen_error() -> type[Exception]:
+    import dataclasses
+    return dataclasses.FrozenInstanceError
+
+
+def test_int_accepted_for_float_and_bad_types_rejected() -> None:
+    assert from_mapping({"match_threshold": 0}).match_threshold == 0.0
+    assert isinstance(from_mapping({"safe_distance": 30}).safe_distance, float)
+    with pytest.raises(ConfigError, match="min_hits"):
+        from_mapping({"min_hits": 2.5})
+    with pytest.raises(ConfigError, match="spatial"):
+        from_mapping({"spatial": "yes"})
+    with pytest.raises(ConfigError, match="unknown tracker setting 'bogus'"):
+        from_mapping({"bogus": 1})
+
+
+def test_presets_differ() -> None:
+    assert preset("paper") != preset("default")
+    assert preset("paper").motion is False
+    with pytest.raises(ConfigError, match="unknown preset"):
+        preset("nope")
+
+
+def test_load_yaml_forms(tmp_path: Path) -> None:
+    plain = tmp_path / "a.yaml"
+    plain.write_text("min_hits: 5\n")
+    assert load_config(plain).min_hits == 5
+    nested = tmp_path / "b.yaml"
+    nested.write_text("tracker:\n  max_age: 7\n")
+    assert load_config(nested).max_age == 7
+    ros = tmp_path / "c.yaml"
+    ros.write_text("stmot_node:\n  ros__parameters:\n    max_age: 9\n    image_transport: raw\n")
+    assert load_config(ros).max_age == 9
+    bad = tmp_path / "d.yaml"
+    bad.write_text("min_hits: -3\n")
+    with pytest.raises(ConfigError, match=r"d\.yaml: min_hits"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "missing.yaml")

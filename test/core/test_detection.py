@@ -1,0 +1,43 @@
+"""IoU, NMS, validity and the adaptive score thresholds, on hand-computed boxes."""
+from __future__ import annotations
+
+import numpy as np
+
+from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
+
+
+def test_iou_hand_computed() -> None:
+    a = np.array([[0.0, 0.0, 10.0, 10.0]])
+    b = np.array([[5.0, 0.0, 10.0, 10.0], [20.0, 20.0, 5.0, 5.0], [0.0, 0.0, 10.0, 10.0]])
+    assert np.allclose(iou_matrix(a, b), [[50.0 / 150.0, 0.0, 1.0]])
+    assert iou_matrix(a, np.zeros((0, 4))).shape == (1, 0)
+
+
+def test_nms_keeps_highest_and_non_overlapping() -> None:
+    boxes = np.array([[0.0, 0, 10, 10], [1.0, 0, 10, 10], [50.0, 50, 10, 10], [2.0, 0, 10, 10]])
+    scores = np.array([0.5, 0.9, 0.3, 0.1])
+    keep = nms(boxes, scores, 0.5)
+    assert keep.tolist() == [1, 2]
+    assert sorted(nms(boxes, scores, 1.0).tolist()) == [0, 1, 2, 3]
+
+
+def test_nms_threshold_is_strict() -> None:
+    boxes = np.array([[0.0, 0, 10, 10], [5.0, 0, 10, 10]])  # IoU 1/3
+    assert len(nms(boxes, np.array([1.0, 0.5]), 1.0 / 3.0)) == 2
+    assert len(nms(boxes, np.array([1.0, 0.5]), 0.3)) == 1
+
+
+def test_valid_mask_rejects_nan_and_non_positive() -> None:
+    d = Detections(np.array([[0, 0, 5, 5], [0, 0, 0, 5], [np.nan, 0, 5, 5], [0, 0, 5, -1], [0, 0, 5, 3]],
+                            dtype=float), np.array([1.0, 1, 1, 1, np.inf]))
+    assert valid_mask(d).tolist() == [True, False, False, False, False]
+    assert valid_mask(Detections(np.array([[0, 0, 5, 5.0]]), np.array([1.0])), min_height=6).tolist() == [False]
+
+
+def test_score_quantiles() -> None:
+    q = ScoreQuantiles(window=4)
+    assert q.thresholds(0.1, 0.5, floor=-1.0) == (-1.0, -1.0)
+    q.add(np.array([10.0, 20.0, 30.0, 40.0, 50.0]))  # window keeps 20..50
+    low, high = q.thresholds(0.0, 0.5, floor=-1.0)
+    assert low == 20.0 and high == 35.0
+    assert q.thresholds(0.0, 0.5, floor=30.0) == (30.0, 35.0)
