@@ -55,6 +55,10 @@ def assign(similarity: np.ndarray, threshold: float) -> Assignment:
         r, c = linear_sum_assignment(cost)
         keep = sub_ok[r, c]
         matches = np.stack([rows[r[keep]], cols[c[keep]]], axis=1).astype(np.int64)
-    unmatched_t = np.setdiff1d(np.arange(n), matches[:, 0], assume_unique=True)
-    unmatched_d = np.setdiff1d(np.arange(m), matches[:, 1], assume_unique=True)
-    return Assignment(matches, unmatched_t, unmatched_d)
+    return Assignment(matches, _unmatched(n, matches[:, 0]), _unmatched(m, matches[:, 1]))
+
+
+def _unmatched(size: int, matched: np.ndarray) -> np.ndarray:
+    free = np.ones(size, dtype=bool)
+    free[matched] = False
+    return np.flatnonzero(free)

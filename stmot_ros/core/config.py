@@ -38,49 +38,54 @@ class TrackerConfig:
     # 1. detection clean-up
     min_confidence: float = -1e9
     adaptive_confidence: bool = True
-    high_score_quantile: float = 0.35
-    low_score_quantile: float = 0.05
+    high_score_quantile: float = 0.2
+    low_score_quantile: float = 0.15
     score_window: int = 500
-    nms_iou: float = 0.6
+    nms_iou: float = 0.35
     min_box_height: float = 0.0
     # 2. time and space calibration
     safe_distance: float = 50.0
     # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
-    std_position: float = 1.0 / 20.0
-    std_velocity: float = 1.0 / 160.0
-    std_measurement: float = 1.0 / 20.0
+    std_position: float = 0.02
+    std_velocity: float = 0.004
+    std_measurement: float = 0.15
     # 4. search area: radius = (base + growth * N) * predicted box height, capped at radius_max * height
-    search_radius_base: float = 1.0
+    search_radius_base: float = 1.5
     search_radius_growth: float = 0.25
     search_radius_max: float = 3.0
     # 5-6. features
     spatial: bool = True
-    temporal: bool = True
+    temporal: bool = False
     motion: bool = True
     hist_bins_hue: int = 8
     hist_bins_sat: int = 4
     hist_bins_val: int = 4
-    hist_stripes: int = 1
+    hist_stripes: int = 2
     feature_history: int = 10
     ilda_components: int = 8
-    ilda_regularization: float = 1.0
+    ilda_regularization: float = 0.1
     ilda_blend: float = 0.5
+    spatial_floor: float = 0.9
     flow_width: int = 160
     flow_alpha: float = 0.1
     flow_iterations: int = 20
     hof_bins: int = 8
     hof_sigma: float = 0.5
     # 7. fusion and assignment
-    weight_spatial: float = 0.3
+    weight_spatial: float = 0.35
     weight_temporal: float = 0.1
-    weight_motion: float = 0.6
+    weight_motion: float = 0.65
     match_threshold: float = 0.3
     second_pass: bool = True
     second_pass_iou: float = 0.4
-    min_hits: int = 3
-    max_age: int = 30
-    max_age_tentative: int = 1
-    report_max_misses: int = 0
+    min_hits: int = 5
+    fast_confirm_hits: int = 1
+    fast_confirm_quantile: float = 0.9
+    max_age: int = 10
+    max_age_tentative: int = 0
+    report_max_misses: int = 2
+    report_detection_box: bool = False
+    report_score_quantile: float = 0.3
 
     def __post_init__(self) -> None:
         validate(self)
@@ -138,6 +143,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
                                      0.0, 1e6),
     "ilda_blend": FieldSpec("Mix of ILDA weights into the histogram weighting: 0 = plain histogram, 1 = pure "
                             "ILDA weights.", 0.0, 1.0),
+    "spatial_floor": FieldSpec("Cosine similarity mapped to 0 in the spatial term; [floor, 1] is rescaled to "
+                               "[0, 1] so the term separates look-alikes.", 0.0, 0.99),
     "flow_width": FieldSpec("Width (pixels) of the grey image Horn-Schunck runs on.", 16, 4096),
     "flow_alpha": FieldSpec("Horn-Schunck smoothness weight (intensity units 0..1).", 1e-6, 1e3),
     "flow_iterations": FieldSpec("Horn-Schunck iterations per frame.", 1, 1000),
@@ -150,11 +157,21 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "second_pass": FieldSpec("Second association pass: low-score detections to unmatched tracks by IoU."),
     "second_pass_iou": FieldSpec("Minimum IoU for a second-pass match.", 0.0, 1.0),
     "min_hits": FieldSpec("Associations needed before a track is confirmed and reported.", 1, 1000),
+    "fast_confirm_hits": FieldSpec("Associations after which a confidently detected track is confirmed early.",
+                                   1, 1000),
+    "fast_confirm_quantile": FieldSpec(
+        "A tentative track whose mean detection score reaches this quantile of the stream's recent scores is "
+        "confirmed after fast_confirm_hits associations instead of min_hits; 1 disables.", 0.0, 1.0),
     "max_age": FieldSpec("Unassociated frames after which a confirmed track is removed.", 0, 100000),
     "max_age_tentative": FieldSpec("Unassociated frames after which a tentative track is removed.", 0, 100000),
     "report_max_misses": FieldSpec(
         "Confirmed tracks keep being reported with their Kalman-predicted box for up to this many "
         "unassociated frames (covers short detector misses); 0 reports only associated tracks.", 0, 100000),
+    "report_detection_box": FieldSpec(
+        "Report an associated track with its detection's box rather than the Kalman-filtered box."),
+    "report_score_quantile": FieldSpec(
+        "A confirmed track is reported only while the mean score of its detections is at least this quantile "
+        "of the stream's recent scores (suppresses persistent false detections); 0 disables.", 0.0, 1.0),
 }
 
 

@@ -85,20 +85,42 @@ def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
 
 
 class ScoreQuantiles:
-    """Running quantiles of the last ``window`` detection scores of one stream (see the module docstring)."""
+    """Running quantiles of the last ``window`` detection scores of one stream (see the module docstring).
+
+    Quantiles are cached until the next :meth:`add`, so asking for several per frame costs one sort.
+    """
 
     def __init__(self, window: int) -> None:
         self._scores: deque[float] = deque(maxlen=window)
+        self._sorted: np.ndarray | None = None
+        self._cache: dict[float, float] = {}
 
     def add(self, scores: np.ndarray) -> None:
-        self._scores.extend(float(s) for s in scores)
+        if len(scores):
+            self._scores.extend(scores.tolist())
+            self._sorted = None
+            self._cache.clear()
 
     def reset(self) -> None:
         self._scores.clear()
+        self._sorted = None
+        self._cache.clear()
+
+    def quantile(self, q: float) -> float:
+        """Quantile ``q`` of the recent scores (linear interpolation); -inf before any score was seen."""
+        if not self._scores:
+            return -np.inf
+        if q not in self._cache:
+            if self._sorted is None:
+                self._sorted = np.sort(np.fromiter(self._scores, dtype=np.float64, count=len(self._scores)))
+            pos = q * (len(self._sorted) - 1)
+            lo = int(np.floor(pos))
+            hi = min(lo + 1, len(self._sorted) - 1)
+            self._cache[q] = float(self._sorted[lo] + (pos - lo) * (self._sorted[hi] - self._sorted[lo]))
+        return self._cache[q]
 
     def thresholds(self, low_q: float, high_q: float, floor: float) -> tuple[float, float]:
         """(low, high) score thresholds; both ``floor`` until any score has been seen."""
         if not self._scores:
             return floor, floor
-        low, high = np.quantile(np.fromiter(self._scores, dtype=np.float64), [low_q, high_q])
-        return max(float(low), floor), max(float(high), floor)
+        return max(self.quantile(low_q), floor), max(self.quantile(high_q), floor)

@@ -50,6 +50,12 @@ class Track:
     temporal: FeatureModel | None = None
     world_xy: np.ndarray | None = None
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    score_sum: float = 0.0
+
+    @property
+    def mean_score(self) -> float:
+        """Mean score of the detections associated so far (the track's own confidence)."""
+        return self.score_sum / self.hits
 
     @property
     def is_confirmed(self) -> bool:

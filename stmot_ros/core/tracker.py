@@ -205,7 +205,9 @@ class Tracker:
             models = np.stack([t.spatial.mean if t.spatial is not None else np.zeros(cfg.feature_dim)
                                for t in self.tracks])
             weights = self._ilda.feature_weights(cfg.ilda_blend)
-            terms.append((cfg.weight_spatial, cosine_similarity(models, cand.spatial[det_idx], weights)))
+            cos = cosine_similarity(models, cand.spatial[det_idx], weights)
+            # colour histograms of different people are still alike (cosine ~0.8-0.9): rescale [floor, 1] to [0, 1]
+            terms.append((cfg.weight_spatial, np.clip((cos - cfg.spatial_floor) / (1.0 - cfg.spatial_floor), 0, 1)))
         if cfg.temporal and cand.temporal is not None:
             uniform = np.full(cfg.hof_bins, 1.0 / cfg.hof_bins)
             models = np.stack([t.temporal.mean if t.temporal is not None else uniform for t in self.tracks])
@@ -229,15 +231,24 @@ class Tracker:
             t.hits += 1
             t.misses = 0
             t.score = float(cand.dets.scores[d])
+            t.score_sum += t.score
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
                 t.world_xy = cand.world_xy[d]
-            if t.state is TrackState.TENTATIVE and t.hits >= cfg.min_hits:
+            if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if features:
                 self._add_features(t, cand, d)
         if features and cand.spatial is not None:
             self._ilda.solve()
+
+    def _confirmable(self, t: Track) -> bool:
+        """``min_hits`` associations, or ``fast_confirm_hits`` of a mean score above the fast-confirm quantile."""
+        cfg = self.config
+        if t.hits >= cfg.min_hits:
+            return True
+        return cfg.fast_confirm_quantile < 1.0 and t.hits >= cfg.fast_confirm_hits and \
+            t.mean_score >= self._scores.quantile(cfg.fast_confirm_quantile)
 
     def _add_features(self, track: Track, cand: _Candidates, d: int) -> None:
         cfg = self.config
@@ -262,9 +273,10 @@ class Tracker:
             return
         mean, cov = kf.initiate(kf.tlwh_to_xywh(cand.dets.boxes[new]), self._kalman)
         for k, d in enumerate(new):
-            t = Track(self._next_id, mean[k], cov[k], float(cand.dets.scores[d]), last_box=cand.dets.boxes[d])
+            score = float(cand.dets.scores[d])
+            t = Track(self._next_id, mean[k], cov[k], score, last_box=cand.dets.boxes[d], score_sum=score)
             self._next_id += 1
-            if cfg.min_hits <= 1:
+            if self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if cand.world_xy is not None:
                 t.world_xy = cand.world_xy[d]
@@ -284,9 +296,12 @@ class Tracker:
         self.tracks = alive
 
     def _report(self) -> list[TrackOutput]:
-        limit = self.config.report_max_misses
-        return [TrackOutput(t.track_id, t.box_tlwh(), t.score, t.world_xy)
-                for t in self.tracks if t.is_confirmed and t.misses <= limit]
+        cfg = self.config
+        floor = self._scores.quantile(cfg.report_score_quantile) if cfg.report_score_quantile > 0 else -np.inf
+        return [TrackOutput(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0
+                            else t.box_tlwh(), t.score, t.world_xy)
+                for t in self.tracks
+                if t.is_confirmed and t.misses <= cfg.report_max_misses and t.mean_score >= floor]
 
     def live_tracks(self) -> Iterator[Track]:
         """Tracks not yet removed (tentative and confirmed)."""

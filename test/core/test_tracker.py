@@ -1,0 +1,117 @@
+"""Tracker behaviour on generated scenes: identities through a crossing, re-association after a gap."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stmot_ros.core.config import preset
+from stmot_ros.core.detection import Detections
+from stmot_ros.core.tracker import FrameInput, Tracker
+
+H, W = 240, 480
+BOX_W, BOX_H = 30.0, 80.0
+
+
+def _textured(colour: tuple[int, int, int], rng: np.random.Generator) -> np.ndarray:
+    patch = np.empty((int(BOX_H), int(BOX_W), 3), dtype=np.float64)
+    patch[:] = colour
+    patch += rng.normal(0, 12, patch.shape)
+    return np.clip(patch, 0, 255).astype(np.uint8)
+
+
+def _scene(frames: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Two objects crossing: red moves right, blue moves left, blue drawn in front; returns (image, boxes)."""
+    rng = np.random.default_rng(seed)
+    background = rng.integers(90, 140, size=(H, W, 3)).astype(np.uint8)
+    red, blue = _textured((40, 40, 200), rng), _textured((200, 60, 30), rng)
+    out = []
+    for k in range(frames):
+        xr, xb = 60.0 + 8.0 * k, 380.0 - 8.0 * k
+        img = background.copy()
+        boxes = np.array([[xr, 80.0, BOX_W, BOX_H], [xb, 90.0, BOX_W, BOX_H]])
+        for (x, y, _, _), patch in zip(boxes, (red, blue)):
+            xi, yi = int(round(x)), int(round(y))
+            img[yi:yi + int(BOX_H), xi:xi + int(BOX_W)] = patch
+        out.append((img, boxes))
+    return out
+
+
+def _ids_per_object(tracker: Tracker, scene, drop=lambda k, i: False) -> list[list[int | None]]:
+    """For each frame, the track id reported nearest to each ground-truth object (None: not reported)."""
+    ids = []
+    for k, (img, boxes) in enumerate(scene):
+        keep = np.array([not drop(k, i) for i in range(len(boxes))])
+        dets = Detections(boxes[keep], np.full(int(keep.sum()), 50.0))
+        outs = tracker.step(FrameInput(dets, img))
+        row: list[int | None] = []
+        for b in boxes:
+            best = min(outs, key=lambda o: np.abs(o.box - b).sum(), default=None)
+            row.append(best.track_id if best is not None and np.abs(best.box - b).sum() < 20 else None)
+        ids.append(row)
+    return ids
+
+
+@pytest.mark.parametrize("features", [True, False])
+def test_two_crossing_objects_keep_their_identities(features: bool) -> None:
+    cfg = preset("default").replace(spatial=features, temporal=features, adaptive_confidence=False)
+    scene = _scene(40)
+    ids = _ids_per_object(Tracker(cfg), scene)
+    before, after = ids[cfg.min_hits + 1], ids[-1]
+    assert None not in before and None not in after
+    assert before[0] != before[1]
+    assert after == before, f"identities swapped or lost: {before} -> {after}"
+
+
+def test_hidden_target_comes_back_with_its_id() -> None:
+    cfg = preset("default").replace(adaptive_confidence=False)
+    scene = [(img, boxes[:1]) for img, boxes in _scene(40)]
+    gap = range(15, 15 + cfg.max_age // 2)
+    ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k in gap)
+    assert ids[14][0] is not None
+    assert all(ids[k][0] is None for k in gap) or cfg.report_max_misses > 0
+    assert ids[gap.stop + 2][0] == ids[14][0]
+
+
+def test_target_hidden_longer_than_max_age_gets_a_new_id() -> None:
+    cfg = preset("default").replace(adaptive_confidence=False, max_age=3)
+    scene = [(img, boxes[:1]) for img, boxes in _scene(40)]
+    ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: 15 <= k < 22)
+    assert ids[14][0] is not None and ids[30][0] is not None
+    assert ids[30][0] != ids[14][0]
+
+
+def test_memory_stays_flat_over_a_long_stream() -> None:
+    """Objects come and go for 600 frames: live tracks and ILDA classes stay bounded by the scene."""
+    cfg = preset("default").replace(adaptive_confidence=False, temporal=False)
+    tracker = Tracker(cfg)
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 255, size=(H, W, 3)).astype(np.uint8)
+    counts = []
+    for k in range(600):
+        phase = k % 60  # an object lives 40 frames, then vanishes; a new one appears each cycle
+        boxes = np.array([[20.0 + 5 * phase, 50.0, 30.0, 60.0]]) if phase < 40 else np.zeros((0, 4))
+        tracker.step(FrameInput(Detections(boxes, np.full(len(boxes), 10.0)), img))
+        counts.append((len(tracker.tracks), len(tracker._ilda.classes)))
+    assert max(c[0] for c in counts) <= 2
+    assert max(c[1] for c in counts) <= 2
+
+
+def test_empty_and_invalid_detections_are_harmless() -> None:
+    tracker = Tracker(preset("default"))
+    assert tracker.step(FrameInput(Detections.empty())) == []
+    bad = Detections(np.array([[np.nan, 0, 10, 10], [0, 0, -5, 10], [0, 0, 10, 0]]), np.array([1.0, 1, 1]))
+    assert tracker.step(FrameInput(bad)) == []
+    assert tracker.tracks == []
+
+
+def test_calibration_eliminates_detections_beyond_safe_distance() -> None:
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)
+    pose = EgoPose(0.0, 0.0, 0.0, 0.0)
+    cfg = preset("default").replace(adaptive_confidence=False, min_hits=1, safe_distance=20.0)
+    # level camera: a foot point v rows below the centre is at distance fx * h / v
+    near_v, far_v = 240 + 320 * 1.5 / 10.0, 240 + 320 * 1.5 / 40.0   # 10 m and 40 m
+    boxes = np.array([[300.0, near_v - 100, 40, 100], [100.0, far_v - 30, 12, 30]])
+    outs = Tracker(cfg).step(FrameInput(Detections(boxes, np.array([5.0, 5.0])), camera=cam, ego_pose=pose))
+    assert len(outs) == 1 and outs[0].world_xy is not None
+    assert np.isclose(np.hypot(*outs[0].world_xy), np.hypot(10.0, (320 - 320) / 320 * 10.0), rtol=0.05)
