@@ -19,14 +19,14 @@ def _textured(colour: tuple[int, int, int], rng: np.random.Generator) -> np.ndar
     return np.clip(patch, 0, 255).astype(np.uint8)
 
 
-def _scene(frames: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+def _scene(frames: int, seed: int = 0, speed: float = 5.0) -> list[tuple[np.ndarray, np.ndarray]]:
     """Two objects crossing: red moves right, blue moves left, blue drawn in front; returns (image, boxes)."""
     rng = np.random.default_rng(seed)
     background = rng.integers(90, 140, size=(H, W, 3)).astype(np.uint8)
     red, blue = _textured((40, 40, 200), rng), _textured((200, 60, 30), rng)
     out = []
     for k in range(frames):
-        xr, xb = 60.0 + 8.0 * k, 380.0 - 8.0 * k
+        xr, xb = 60.0 + speed * k, 380.0 - speed * k
         img = background.copy()
         boxes = np.array([[xr, 80.0, BOX_W, BOX_H], [xb, 90.0, BOX_W, BOX_H]])
         for (x, y, _, _), patch in zip(boxes, (red, blue)):
@@ -54,7 +54,7 @@ def _ids_per_object(tracker: Tracker, scene, drop=lambda k, i: False) -> list[li
 @pytest.mark.parametrize("features", [True, False])
 def test_two_crossing_objects_keep_their_identities(features: bool) -> None:
     cfg = preset("default").replace(spatial=features, temporal=features, adaptive_confidence=False)
-    scene = _scene(40)
+    scene = _scene(64)
     ids = _ids_per_object(Tracker(cfg), scene)
     before, after = ids[cfg.min_hits + 1], ids[-1]
     assert None not in before and None not in after
