@@ -91,8 +91,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         res = bench_sequence(seq, cfg, repeats=args.repeats)
         results[seq.info.name] = res.to_json()
         stages = "  ".join(f"{k} {v:.2f}" for k, v in res.stages_ms.items())
-        print(f"{seq.info.name:<16} {seq.info.width}x{seq.info.height}  fps {res.fps:8.1f}  "
-              f"fps(no features) {res.fps_no_features:8.1f}  ms/frame: {stages}", flush=True)
+        print(f"{seq.info.name:<16} {seq.info.width}x{seq.info.height}  fps(all features) {res.fps:7.1f}  "
+              f"fps(config) {res.fps_config:7.1f}  fps(no features) {res.fps_no_features:7.1f}  "
+              f"ms/frame (all features): {stages}", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")

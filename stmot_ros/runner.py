@@ -73,32 +73,44 @@ def save_run(run: TrackRun, out_dir: Path) -> Path:
 
 @dataclass(frozen=True)
 class BenchResult:
-    """Median tracker frames/s with features on and off, and median per-stage milliseconds per frame."""
+    """Median tracker frames/s and per-stage milliseconds per frame (stages of the all-features run).
+
+    ``fps``: spatial and temporal features both on (the most expensive setting); ``fps_config``: the config
+    as given; ``fps_no_features``: both image features off (motion only, no image needed).
+    """
 
     fps: float
+    fps_config: float
     fps_no_features: float
     stages_ms: dict[str, float]
 
     def to_json(self) -> dict[str, object]:
-        return {"fps": self.fps, "fps_no_features": self.fps_no_features, "stages_ms": self.stages_ms}
+        return {"fps": self.fps, "fps_config": self.fps_config, "fps_no_features": self.fps_no_features,
+                "stages_ms": self.stages_ms}
 
 
 def bench_sequence(seq: MOTSequence, cfg: TrackerConfig, repeats: int = 3) -> BenchResult:
     """Time the tracker on ``seq`` with images decoded beforehand; medians over ``repeats`` runs."""
-    images = {f: seq.read_image(f) for f in seq.frames()} if needs_images(cfg) else None
+    images = {f: seq.read_image(f) for f in seq.frames()}
     dets = {f: seq.detections[f] for f in seq.frames()}
-    no_features = cfg.replace(spatial=False, temporal=False, motion=True)
+    n = len(seq.frames())
 
-    def one(c: TrackerConfig, imgs: dict[int, np.ndarray] | None) -> tuple[float, dict[str, float]]:
+    def one(c: TrackerConfig) -> tuple[float, dict[str, float]]:
+        imgs = images if needs_images(c) else None
         tracker = Tracker(c)
         t0 = time.perf_counter()
         for f in seq.frames():
             tracker.step(FrameInput(dets[f], None if imgs is None else imgs[f]))
         elapsed = time.perf_counter() - t0
-        n = len(seq.frames())
         return n / elapsed, {s: 1000.0 * tracker.stage_seconds[s] / n for s in STAGES}
 
-    full = [one(cfg, images) for _ in range(repeats)]
-    bare = [one(no_features, None)[0] for _ in range(repeats)]
+    full_cfg = cfg.replace(spatial=True, temporal=True)
+    bare_cfg = cfg.replace(spatial=False, temporal=False, motion=True)
+    full, given, bare = [], [], []
+    for _ in range(repeats):  # interleaved, so drifts in machine load hit every setting alike
+        full.append(one(full_cfg))
+        given.append(one(cfg)[0])
+        bare.append(one(bare_cfg)[0])
     stages = {s: statistics.median(r[1][s] for r in full) for s in STAGES}
-    return BenchResult(statistics.median(r[0] for r in full), statistics.median(bare), stages)
+    return BenchResult(statistics.median(r[0] for r in full), statistics.median(given),
+                       statistics.median(bare), stages)

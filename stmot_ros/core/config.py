@@ -235,14 +235,25 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
 PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
     "paper": {
+        # one fixed confidence threshold, NMS, Kalman search circle, fused spatial + temporal similarity,
+        # one Hungarian pass with a threshold; none of the additions of the default preset
         "min_confidence": 20.0,
         "adaptive_confidence": False,
+        "spatial": True,
+        "temporal": True,
         "motion": False,
         "weight_spatial": 0.5,
         "weight_temporal": 0.5,
         "weight_motion": 0.0,
+        "spatial_floor": 0.0,
         "second_pass": False,
-        "match_threshold": 0.5,
+        "match_threshold": 0.8,
+        "min_hits": 3,
+        "max_age": 10,
+        "max_age_tentative": 1,
+        "fast_confirm_quantile": 1.0,
+        "report_max_misses": 0,
+        "report_score_quantile": 0.0,
     },
 }
 

@@ -4,11 +4,16 @@ clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes
 -> report. Each step is a function of its own module (see the package docstring); this module only orders them
 and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
 
-Choices beyond the paper (each switchable in :class:`TrackerConfig`, measured in the README):
+Choices beyond the paper (each switchable in :class:`TrackerConfig`, measured in the README's ablation):
 * a motion term, the IoU of the Kalman-predicted box with the detection, fused with the two feature terms;
 * a second association pass (ByteTrack-style): detections between the low and high score thresholds can only
   extend unmatched confirmed tracks, by IoU;
-* adaptive score thresholds from running quantiles of the stream's scores (detection module).
+* adaptive score thresholds from running quantiles of the stream's scores (detection module);
+* early confirmation of tracks whose detections score in the top quantile of the stream;
+* reporting: confirmed tracks are reported through up to ``report_max_misses`` missed frames with their
+  predicted box, and not while the mean score of their detections is below a stream quantile;
+* the colour cosine is rescaled from [``spatial_floor``, 1] to [0, 1], because histograms of different people
+  are already alike.
 """
 from __future__ import annotations
 
@@ -30,7 +35,7 @@ from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, gr
 from stmot_ros.core.search_area import in_search_area, search_radii
 from stmot_ros.core.track import FeatureModel, Track, TrackOutput, TrackState
 
-STAGES = ("clean", "flow", "features", "assignment", "update")
+STAGES = ("clean", "predict", "flow", "features", "assignment", "update")
 
 
 @dataclass(frozen=True)
@@ -87,7 +92,8 @@ class Tracker:
         with self._timed("clean"):
             dets, high = self._clean(frame.detections)
             dets, high, world = self._calibrate(dets, high, frame)
-        self._predict()
+        with self._timed("predict"):
+            self._predict()
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
