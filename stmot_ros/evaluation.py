@@ -142,7 +142,9 @@ def _to_metrics(hota: dict[str, Any], clear: dict[str, Any], ident: dict[str, An
     return {"HOTA": 100.0 * float(np.mean(hota["HOTA"])), "MOTA": 100.0 * float(clear["MOTA"]),
             "MOTP": 100.0 * float(clear["MOTP"]), "IDF1": 100.0 * float(ident["IDF1"]),
             "MT": int(clear["MT"]), "ML": int(clear["ML"]), "FP": int(clear["CLR_FP"]),
-            "FN": int(clear["CLR_FN"]), "IDS": int(clear["IDSW"]), "Frag": int(clear["Frag"])}
+            "FN": int(clear["CLR_FN"]), "IDS": int(clear["IDSW"]), "Frag": int(clear["Frag"]),
+            "DetA": 100.0 * float(np.mean(hota["DetA"])), "AssA": 100.0 * float(np.mean(hota["AssA"])),
+            "LocA": 100.0 * float(np.mean(hota["LocA"]))}
 
 
 def score_sequence(gt: np.ndarray, results: np.ndarray, num_frames: int, *,

@@ -64,8 +64,7 @@ class IOUTracker:
         keep = scores >= p.sigma_l
         boxes, scores = boxes[keep], scores[keep]
         free = np.ones(len(boxes), dtype=bool)
-        if self.active and len(boxes):
-            iou = iou_matrix(np.array([t.boxes[-1] for t in self.active]), boxes)
+        iou = iou_matrix(np.array([t.boxes[-1] for t in self.active]).reshape(-1, 4), boxes)
         still: list[_Track] = []
         for i, track in enumerate(self.active):
             if free.any():

@@ -42,18 +42,23 @@ def tlwh_to_tlbr(boxes: np.ndarray) -> np.ndarray:
 
 
 def iou_matrix(a_tlwh: np.ndarray, b_tlwh: np.ndarray) -> np.ndarray:
-    """Intersection over union of every box of ``a`` with every box of ``b``: (N, M) in [0, 1]."""
+    """Intersection over union of every box of ``a`` with every box of ``b``: (N, M) in [0, 1].
+
+    Pairs whose union is empty (both boxes of zero area) get 0.
+    """
     if len(a_tlwh) == 0 or len(b_tlwh) == 0:
         return np.zeros((len(a_tlwh), len(b_tlwh)))
-    a = tlwh_to_tlbr(a_tlwh)
-    b = tlwh_to_tlbr(b_tlwh)
-    iw = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    ih = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.clip(iw, 0, None) * np.clip(ih, 0, None)
-    area_a = a_tlwh[:, 2] * a_tlwh[:, 3]
-    area_b = b_tlwh[:, 2] * b_tlwh[:, 3]
-    union = area_a[:, None] + area_b[None, :] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    ax1, ay1 = a_tlwh[:, 0:1], a_tlwh[:, 1:2]
+    ax2, ay2 = ax1 + a_tlwh[:, 2:3], ay1 + a_tlwh[:, 3:4]
+    bx1, by1 = b_tlwh[:, 0], b_tlwh[:, 1]
+    bx2, by2 = bx1 + b_tlwh[:, 2], by1 + b_tlwh[:, 3]
+    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
+    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
+    np.clip(iw, 0.0, None, out=iw)
+    np.clip(ih, 0.0, None, out=ih)
+    inter = iw * ih
+    union = (a_tlwh[:, 2:3] * a_tlwh[:, 3:4]) + (b_tlwh[:, 2] * b_tlwh[:, 3]) - inter
+    return inter / np.maximum(union, np.finfo(np.float64).tiny)
 
 
 def nms(boxes_tlwh: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:

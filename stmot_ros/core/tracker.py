@@ -65,6 +65,24 @@ class _Candidates:
     temporal: np.ndarray | None  # (M, B) HOFs
 
 
+@dataclass
+class _Predicted:
+    """Kalman predictions of all live tracks for this frame, stacked in ``self.tracks`` order.
+
+    ``mean`` (N, 8) / ``cov`` (N, 8, 8) xywh state; ``boxes`` (N, 4) tlwh; ``misses`` (N,) unassociated frames
+    before this one (N of eq. 4).
+    """
+
+    mean: np.ndarray
+    cov: np.ndarray
+    boxes: np.ndarray
+    misses: np.ndarray
+
+    @staticmethod
+    def empty() -> _Predicted:
+        return _Predicted(np.zeros((0, 8)), np.zeros((0, 8, 8)), np.zeros((0, 4)), np.zeros(0))
+
+
 class Tracker:
     """Online multi-object tracker. Not thread-safe; one instance per camera stream."""
 
@@ -93,18 +111,16 @@ class Tracker:
             dets, high = self._clean(frame.detections)
             dets, high, world = self._calibrate(dets, high, frame)
         with self._timed("predict"):
-            self._predict()
+            pred = self._predict()
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
             cand = self._features(dets, high, world, frame.image, flow)
         with self._timed("assignment"):
-            first, second = self._associate(cand)
+            first, second = self._associate(cand, pred)
         with self._timed("update"):
-            self._update(first, cand, np.flatnonzero(cand.high))
-            if second is not None:
-                self._update(second[0], cand, second[1], features=False)
-            self._spawn(cand, first, second)
+            self._update(pred, cand, first, second)
+            self._spawn(cand, first)
             self._retire()
         return self._report()
 
@@ -116,8 +132,8 @@ class Tracker:
         cfg = self.config
         dets = raw.select(valid_mask(raw, cfg.min_box_height))
         dets = dets.select(dets.scores >= cfg.min_confidence)
+        self._scores.add(dets.scores)  # stream statistics: thresholds, early confirmation, report gating
         if cfg.adaptive_confidence:
-            self._scores.add(dets.scores)
             low, high = self._scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile,
                                                 cfg.min_confidence)
         else:
@@ -137,15 +153,18 @@ class Tracker:
         return dets.select(keep), high[keep], world[keep]
 
     # ------------------------------------------------------------------ 3. predict
-    def _predict(self) -> None:
+    def _predict(self) -> _Predicted:
         if not self.tracks:
-            return
+            return _Predicted.empty()
         mean, cov = kf.predict(np.stack([t.mean for t in self.tracks]),
                                np.stack([t.cov for t in self.tracks]), self._kalman)
+        misses = np.empty(len(self.tracks))
         for i, t in enumerate(self.tracks):
+            misses[i] = t.misses
             t.mean, t.cov = mean[i], cov[i]
             t.age += 1
             t.misses += 1
+        return _Predicted(mean, cov, kf.xywh_to_tlwh(mean[:, :4]), misses)
 
     # ------------------------------------------------------------------ 5-6. features
     def _flow(self, image: np.ndarray | None) -> FlowField | None:
@@ -173,10 +192,12 @@ class Tracker:
         return _Candidates(dets, high, world, spatial, temporal)
 
     # ------------------------------------------------------------------ 4 + 7. gate, score, assign
-    def _associate(self, cand: _Candidates) -> tuple[Assignment, tuple[Assignment, np.ndarray] | None]:
+    def _associate(self, cand: _Candidates,
+                   pred: _Predicted) -> tuple[Assignment, tuple[Assignment, np.ndarray] | None]:
+        """First pass: fused similarity, all tracks vs high detections. Second: confirmed leftovers vs low, IoU."""
         cfg = self.config
         high_idx = np.flatnonzero(cand.high)
-        first = assign(self._similarity(cand, high_idx), cfg.match_threshold)
+        first = assign(self._similarity(cand, high_idx, pred), cfg.match_threshold)
         if not cfg.second_pass:
             return first, None
         low_idx = np.flatnonzero(~cand.high)
@@ -184,29 +205,26 @@ class Tracker:
         if not len(low_idx) or not rest:
             return first, None
         rest_idx = np.asarray(rest, dtype=np.int64)
-        boxes = np.stack([self.tracks[i].box_tlwh() for i in rest_idx])
-        iou = iou_matrix(boxes, cand.dets.boxes[low_idx])
+        iou = iou_matrix(pred.boxes[rest_idx], cand.dets.boxes[low_idx])
         sub = assign(np.where(iou >= cfg.second_pass_iou, iou, -np.inf), cfg.second_pass_iou)
         matches = np.stack([rest_idx[sub.matches[:, 0]], sub.matches[:, 1]], axis=1) if len(sub.matches) \
             else sub.matches
         return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx)
 
-    def _similarity(self, cand: _Candidates, det_idx: np.ndarray) -> np.ndarray:
+    def _similarity(self, cand: _Candidates, det_idx: np.ndarray, pred: _Predicted) -> np.ndarray:
         """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4)."""
         cfg = self.config
         n, m = len(self.tracks), len(det_idx)
         if n == 0 or m == 0:
             return np.zeros((n, m))
-        means = np.stack([t.mean for t in self.tracks])
-        misses = np.array([t.misses - 1 for t in self.tracks], dtype=np.float64)  # before this frame
         boxes = cand.dets.boxes[det_idx]
         centres = boxes[:, :2] + boxes[:, 2:] / 2.0
-        radii = search_radii(means[:, 3], misses, cfg.search_radius_base, cfg.search_radius_growth,
+        radii = search_radii(pred.mean[:, 3], pred.misses, cfg.search_radius_base, cfg.search_radius_growth,
                              cfg.search_radius_max)
-        feasible = in_search_area(means[:, :2], radii, centres)
+        feasible = in_search_area(pred.mean[:, :2], radii, centres)
         terms: list[tuple[float, np.ndarray]] = []
         if cfg.motion:
-            terms.append((cfg.weight_motion, iou_matrix(kf.xywh_to_tlwh(means[:, :4]), boxes)))
+            terms.append((cfg.weight_motion, iou_matrix(pred.boxes, boxes)))
         if cfg.spatial and cand.spatial is not None:
             models = np.stack([t.spatial.mean if t.spatial is not None else np.zeros(cfg.feature_dim)
                                for t in self.tracks])
@@ -224,28 +242,35 @@ class Tracker:
         return fuse(terms, feasible)
 
     # ------------------------------------------------------------------ update, spawn, retire
-    def _update(self, result: Assignment, cand: _Candidates, det_idx: np.ndarray, features: bool = True) -> None:
-        if not len(result.matches):
+    def _update(self, pred: _Predicted, cand: _Candidates, first: Assignment,
+                second: tuple[Assignment, np.ndarray] | None) -> None:
+        """Kalman-correct every matched track in one batch; first-pass matches also update features/ILDA."""
+        high_idx = np.flatnonzero(cand.high)
+        ti, di = first.matches[:, 0], high_idx[first.matches[:, 1]]
+        n_first = len(ti)
+        if second is not None and len(second[0].matches):
+            ti = np.concatenate([ti, second[0].matches[:, 0]])
+            di = np.concatenate([di, second[1][second[0].matches[:, 1]]])
+        if not len(ti):
             return
         cfg = self.config
-        ti, di = result.matches[:, 0], det_idx[result.matches[:, 1]]
-        tracks = [self.tracks[i] for i in ti]
-        mean, cov = kf.update(np.stack([t.mean for t in tracks]), np.stack([t.cov for t in tracks]),
-                              kf.tlwh_to_xywh(cand.dets.boxes[di]), self._kalman)
-        for k, (t, d) in enumerate(zip(tracks, di)):
+        mean, cov = kf.update(pred.mean[ti], pred.cov[ti], kf.tlwh_to_xywh(cand.dets.boxes[di]), self._kalman)
+        scores = cand.dets.scores[di].tolist()
+        for k, (i, d) in enumerate(zip(ti.tolist(), di.tolist())):
+            t = self.tracks[i]
             t.mean, t.cov = mean[k], cov[k]
             t.hits += 1
             t.misses = 0
-            t.score = float(cand.dets.scores[d])
+            t.score = scores[k]
             t.score_sum += t.score
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
                 t.world_xy = cand.world_xy[d]
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
-            if features:
+            if k < n_first:
                 self._add_features(t, cand, d)
-        if features and cand.spatial is not None:
+        if n_first and cand.spatial is not None:
             self._ilda.solve()
 
     def _confirmable(self, t: Track) -> bool:
@@ -270,8 +295,8 @@ class Tracker:
             else:
                 track.temporal.add(cand.temporal[d])
 
-    def _spawn(self, cand: _Candidates, first: Assignment,
-               second: tuple[Assignment, np.ndarray] | None) -> None:
+    def _spawn(self, cand: _Candidates, first: Assignment) -> None:
+        """Unmatched high-score detections of the first pass start tentative tracks."""
         cfg = self.config
         high_idx = np.flatnonzero(cand.high)
         new = high_idx[first.unmatched_detections]
