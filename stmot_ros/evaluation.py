@@ -21,6 +21,8 @@ from trackeval.metrics import CLEAR, HOTA, Identity
 from stmot_ros.errors import DatasetError, EvaluationError
 
 METRICS: tuple[str, ...] = ("HOTA", "MOTA", "MOTP", "IDF1", "MT", "ML", "FP", "FN", "IDS", "Frag")
+# HOTA's factors (detection, association, localisation accuracy; percent), reported beside METRICS
+HOTA_PARTS: tuple[str, ...] = ("DetA", "AssA", "LocA")
 """Metric names of :class:`SequenceScores`, in the column order of the paper's Table I."""
 PERCENT_METRICS: tuple[str, ...] = ("HOTA", "MOTA", "MOTP", "IDF1")
 """Metrics reported as percentages (0-100 floats); the others are integer counts."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from stmot_ros.errors import EvaluationError
-from stmot_ros.evaluation import (METRICS, box_iou, evaluate, evaluate_sequence, load_results,
+from stmot_ros.evaluation import (HOTA_PARTS, METRICS, box_iou, evaluate, evaluate_sequence, load_results,
                                   score_sequence)
 
 
@@ -36,7 +36,7 @@ RES_B = rows(*track(1, range(1, 5), 50), *track(2, range(5, 7), 50))
 def test_perfect_tracking_scores_100() -> None:
     gt = rows(*track(1, range(1, 4), 0), *track(2, range(1, 4), 100))
     m = evaluate_sequence(gt, gt.copy(), 3)
-    assert set(m) == set(METRICS)
+    assert set(m) == set(METRICS) | set(HOTA_PARTS)
     for k in ("HOTA", "MOTA", "MOTP", "IDF1"):
         assert m[k] == pytest.approx(100.0)
     assert (m["FP"], m["FN"], m["IDS"], m["Frag"], m["MT"], m["ML"]) == (0, 0, 0, 0, 2, 0)
@@ -173,7 +173,7 @@ def test_report_json_and_table() -> None:
     report = evaluate({"A": (GT_A, 4), "B": (GT_B, 6)}, {"A": RES_A, "B": RES_B})
     js = report.to_json()
     assert set(js) == {"sequences", "combined"}
-    assert set(js["sequences"]) == {"A", "B"} and set(js["combined"]) == set(METRICS)
+    assert set(js["sequences"]) == {"A", "B"} and set(js["combined"]) == set(METRICS) | set(HOTA_PARTS)
     assert json.loads(json.dumps(js)) == js
     lines = report.table().splitlines()
     assert lines[0].split() == ["Sequence", *METRICS]
