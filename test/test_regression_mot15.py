@@ -16,8 +16,8 @@ from stmot_ros.runner import track_sequence
 
 # measured 2026-12-13 with the default preset: MOTA, IDF1, HOTA
 MEASURED = {
-    "TUD-Campus": (49.0, 61.5, 42.2),
-    "TUD-Stadtmitte": (59.8, 70.8, 44.7),
+    "TUD-Campus": (52.9, 64.0, 43.1),
+    "TUD-Stadtmitte": (60.6, 74.4, 46.3),
 }
 MARGIN = 1.5
 

@@ -39,9 +39,9 @@ class TrackerConfig:
     min_confidence: float = -1e9
     adaptive_confidence: bool = True
     high_score_quantile: float = 0.2
-    low_score_quantile: float = 0.15
+    low_score_quantile: float = 0.0
     score_window: int = 500
-    nms_iou: float = 0.35
+    nms_iou: float = 0.4
     min_box_height: float = 0.0
     # 2. time and space calibration
     safe_distance: float = 50.0
@@ -78,14 +78,14 @@ class TrackerConfig:
     match_threshold: float = 0.3
     second_pass: bool = True
     second_pass_iou: float = 0.4
-    min_hits: int = 5
+    min_hits: int = 4
     fast_confirm_hits: int = 1
     fast_confirm_quantile: float = 0.9
-    max_age: int = 10
+    max_age: int = 15
     max_age_tentative: int = 0
     report_max_misses: int = 2
     report_detection_box: bool = False
-    report_score_quantile: float = 0.3
+    report_score_quantile: float = 0.35
 
     def __post_init__(self) -> None:
         validate(self)
@@ -239,6 +239,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         # one Hungarian pass with a threshold; none of the additions of the default preset
         "min_confidence": 20.0,
         "adaptive_confidence": False,
+        "nms_iou": 0.35,
+        "std_position": 0.02,
+        "std_velocity": 0.004,
+        "std_measurement": 0.15,
+        "search_radius_base": 1.5,
+        "search_radius_growth": 0.25,
+        "search_radius_max": 3.0,
         "spatial": True,
         "temporal": True,
         "motion": False,
@@ -254,6 +261,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "fast_confirm_quantile": 1.0,
         "report_max_misses": 0,
         "report_score_quantile": 0.0,
+        "report_detection_box": False,
     },
 }
 
