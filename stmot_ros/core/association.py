@@ -39,22 +39,17 @@ def fuse(terms: list[tuple[float, np.ndarray]], feasible: np.ndarray) -> np.ndar
 def assign(similarity: np.ndarray, threshold: float) -> Assignment:
     """Optimal one-to-one assignment maximising the summed similarity; pairs below ``threshold`` rejected.
 
-    Infeasible (``-inf``) or below-threshold pairs never match. Only rows and columns with at least one
-    acceptable pair enter the solver, which keeps it small.
+    Infeasible (``-inf``) or below-threshold pairs never match: they cost more than any set of acceptable
+    pairs can gain, so the solver first maximises the number of acceptable matches, then their similarity.
     """
     n, m = similarity.shape
     ok = similarity >= threshold
-    rows = np.flatnonzero(ok.any(axis=1))
-    cols = np.flatnonzero(ok.any(axis=0))
     matches = np.zeros((0, 2), dtype=np.int64)
-    if len(rows) and len(cols):
-        sub = similarity[np.ix_(rows, cols)]
-        sub_ok = ok[np.ix_(rows, cols)]
-        # below-threshold pairs get a cost no acceptable pair can be traded for, then are dropped
-        cost = np.where(sub_ok, -sub, 1e6)
+    if ok.any():
+        cost = np.where(ok, -similarity, 1e6)
         r, c = linear_sum_assignment(cost)
-        keep = sub_ok[r, c]
-        matches = np.stack([rows[r[keep]], cols[c[keep]]], axis=1).astype(np.int64)
+        keep = ok[r, c]
+        matches = np.stack([r[keep], c[keep]], axis=1).astype(np.int64)
     return Assignment(matches, _unmatched(n, matches[:, 0]), _unmatched(m, matches[:, 1]))
 
 

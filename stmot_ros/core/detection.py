@@ -10,7 +10,6 @@ have already arrived, so the tracker stays online.
 """
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,15 +69,17 @@ def nms(boxes_tlwh: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.
     order = np.argsort(-scores, kind="stable")
     if iou_threshold >= 1.0 or len(order) <= 1:
         return order
-    ious = iou_matrix(boxes_tlwh[order], boxes_tlwh[order])
+    over = (iou_matrix(boxes_tlwh[order], boxes_tlwh[order]) > iou_threshold).tolist()
+    suppressed = [False] * len(order)
     keep: list[int] = []
-    suppressed = np.zeros(len(order), dtype=bool)
-    for i in range(len(order)):
+    for i, row in enumerate(over):  # plain Python: a frame has tens of boxes, numpy calls would cost more
         if suppressed[i]:
             continue
         keep.append(i)
-        suppressed |= ious[i] > iou_threshold
-    return order[np.array(keep, dtype=np.int64)]
+        for j in range(i + 1, len(row)):
+            if row[j]:
+                suppressed[j] = True
+    return order[keep]
 
 
 def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
@@ -92,40 +93,59 @@ def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
 class ScoreQuantiles:
     """Running quantiles of the last ``window`` detection scores of one stream (see the module docstring).
 
-    Quantiles are cached until the next :meth:`add`, so asking for several per frame costs one sort.
+    Scores live in a fixed ring buffer; quantiles are cached until the next :meth:`add`, so asking for several
+    per frame costs one sort of at most ``window`` values.
     """
 
     def __init__(self, window: int) -> None:
-        self._scores: deque[float] = deque(maxlen=window)
+        self._ring = np.empty(window, dtype=np.float64)
+        self._count = 0   # valid entries (<= window)
+        self._next = 0    # where the next score goes
         self._sorted: np.ndarray | None = None
         self._cache: dict[float, float] = {}
 
     def add(self, scores: np.ndarray) -> None:
-        if len(scores):
-            self._scores.extend(scores.tolist())
-            self._sorted = None
-            self._cache.clear()
+        n, w = len(scores), len(self._ring)
+        if not n:
+            return
+        if n >= w:
+            self._ring[:] = scores[-w:]
+            self._next, self._count = 0, w
+        else:
+            end = self._next + n
+            if end <= w:
+                self._ring[self._next:end] = scores
+            else:
+                split = w - self._next
+                self._ring[self._next:] = scores[:split]
+                self._ring[:n - split] = scores[split:]
+            self._next = end % w
+            self._count = min(self._count + n, w)
+        self._sorted = None
+        self._cache.clear()
 
     def reset(self) -> None:
-        self._scores.clear()
+        self._count = self._next = 0
         self._sorted = None
         self._cache.clear()
 
     def quantile(self, q: float) -> float:
         """Quantile ``q`` of the recent scores (linear interpolation); -inf before any score was seen."""
-        if not self._scores:
+        if not self._count:
             return -np.inf
-        if q not in self._cache:
+        cached = self._cache.get(q)
+        if cached is None:
             if self._sorted is None:
-                self._sorted = np.sort(np.fromiter(self._scores, dtype=np.float64, count=len(self._scores)))
-            pos = q * (len(self._sorted) - 1)
-            lo = int(np.floor(pos))
-            hi = min(lo + 1, len(self._sorted) - 1)
-            self._cache[q] = float(self._sorted[lo] + (pos - lo) * (self._sorted[hi] - self._sorted[lo]))
-        return self._cache[q]
+                self._sorted = np.sort(self._ring[:self._count])
+            srt = self._sorted
+            pos = q * (len(srt) - 1)
+            lo = int(pos)
+            hi = min(lo + 1, len(srt) - 1)
+            cached = self._cache[q] = float(srt[lo] + (pos - lo) * (srt[hi] - srt[lo]))
+        return cached
 
     def thresholds(self, low_q: float, high_q: float, floor: float) -> tuple[float, float]:
         """(low, high) score thresholds; both ``floor`` until any score has been seen."""
-        if not self._scores:
+        if not self._count:
             return floor, floor
         return max(self.quantile(low_q), floor), max(self.quantile(high_q), floor)

@@ -52,8 +52,7 @@ def xywh_to_tlwh(boxes: np.ndarray) -> np.ndarray:
 
 def _scaled_std(heights: np.ndarray, pos: float, vel: float) -> np.ndarray:
     """(N, 8) standard deviations: ``pos * h`` for x, y, w, h and ``vel * h`` for their velocities."""
-    h = heights[:, None]
-    return np.concatenate([np.repeat(pos * h, NDIM, axis=1), np.repeat(vel * h, NDIM, axis=1)], axis=1)
+    return heights[:, None] * np.array([pos] * NDIM + [vel] * NDIM)
 
 
 def initiate(measurements: np.ndarray, p: KalmanParams) -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +96,6 @@ def update(mean: np.ndarray, cov: np.ndarray, measurements: np.ndarray,
     gain = np.linalg.solve(s, np.swapaxes(pht, 1, 2))  # S^-1 H P  -> (N, 4, 8)
     gain = np.swapaxes(gain, 1, 2)                  # K, (N, 8, 4)
     innovation = measurements - z_mean
-    new_mean = mean + np.einsum("nij,nj->ni", gain, innovation)
+    new_mean = mean + (gain @ innovation[:, :, None])[:, :, 0]
     new_cov = cov - gain @ s @ np.swapaxes(gain, 1, 2)
     return new_mean, new_cov

@@ -130,8 +130,8 @@ class Tracker:
     # ------------------------------------------------------------------ 1. clean
     def _clean(self, raw: Detections) -> tuple[Detections, np.ndarray]:
         cfg = self.config
-        dets = raw.select(valid_mask(raw, cfg.min_box_height))
-        dets = dets.select(dets.scores >= cfg.min_confidence)
+        keep = valid_mask(raw, cfg.min_box_height) & (raw.scores >= cfg.min_confidence)
+        dets = raw if keep.all() else raw.select(keep)
         self._scores.add(dets.scores)  # stream statistics: thresholds, early confirmation, report gating
         if cfg.adaptive_confidence:
             low, high = self._scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile,
