@@ -1,0 +1,28 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>vision_msgs</name>
+  <version>4.1.1</version>
+  <description>
+    The 2D detection messages of vision_msgs 4.x (Point2D, Pose2D, BoundingBox2D, ObjectHypothesis,
+    ObjectHypothesisWithPose, Detection2D, Detection2DArray), type-identical to the official package (same
+    RIHS01 hashes). stmot_ros builds it into its virtual environment when no vision_msgs is installed; a full
+    ROS install uses ros-jazzy-vision-msgs instead.
+  </description>
+  <maintainer email="stmot@example.com">stmot_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
