@@ -92,6 +92,19 @@ class Tracker:
         self.stage_seconds: dict[str, float] = {s: 0.0 for s in STAGES}
         self.reset()
 
+    def reconfigure(self, config: TrackerConfig) -> None:
+        """Switch to ``config`` mid-stream, keeping the tracks when the state layout allows it.
+
+        Changes of the feature layout (histogram bins or stripes, ILDA components), the score window or the
+        flow grid reset the tracker; every other change takes effect from the next frame.
+        """
+        old, self.config = self.config, config
+        self._kalman = kf.KalmanParams(config.std_position, config.std_velocity, config.std_measurement)
+        layout = ("hist_bins_hue", "hist_bins_sat", "hist_bins_val", "hist_stripes", "ilda_components",
+                  "ilda_regularization", "score_window", "flow_width", "feature_history", "hof_bins")
+        if any(getattr(old, k) != getattr(config, k) for k in layout):
+            self.reset()
+
     def reset(self) -> None:
         """Forget every track and all stream statistics (e.g. when time jumps backwards)."""
         cfg = self.config

@@ -115,3 +115,15 @@ def test_calibration_eliminates_detections_beyond_safe_distance() -> None:
     outs = Tracker(cfg).step(FrameInput(Detections(boxes, np.array([5.0, 5.0])), camera=cam, ego_pose=pose))
     assert len(outs) == 1 and outs[0].world_xy is not None
     assert np.isclose(np.hypot(*outs[0].world_xy), np.hypot(10.0, (320 - 320) / 320 * 10.0), rtol=0.05)
+
+
+def test_reconfigure_keeps_tracks_unless_the_layout_changes() -> None:
+    cfg = preset("default").replace(adaptive_confidence=False)
+    tracker = Tracker(cfg)
+    scene = [(img, boxes[:1]) for img, boxes in _scene(10)]
+    _ids_per_object(tracker, scene)
+    assert tracker.tracks
+    tracker.reconfigure(cfg.replace(match_threshold=0.2, max_age=40))
+    assert tracker.tracks and tracker.config.max_age == 40
+    tracker.reconfigure(tracker.config.replace(hist_stripes=1))
+    assert tracker.tracks == []
