@@ -14,7 +14,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     package_data={"stmot_ros.core": ["presets/*.yaml"]},
     include_package_data=True,
@@ -28,6 +29,7 @@ setup(
     entry_points={
         "console_scripts": [
             "stmot = stmot_ros.cli:main",
+            "stmot_node = stmot_ros.node.node:main",
         ],
     },
 )

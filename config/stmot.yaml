@@ -1,0 +1,127 @@
+# Parameters of stmot_node (ROS 2 parameter file). Every tracker field of stmot_ros/core/config.py and
+# every node setting of stmot_ros/node/params.py can be set here; values below are the defaults.
+# Use: stmot node --ros-args --params-file config/stmot.yaml  (or the launch file).
+stmot_node:
+  ros__parameters:
+    # --- node
+    # Tracker preset the other tracker parameters start from: default or paper (start-up only).
+    preset: default
+    # raw: subscribe sensor_msgs/Image on 'image'; compressed: sensor_msgs/CompressedImage on 'image/compressed' (start-up only).
+    image_transport: raw
+    # Reliable QoS for image, detections, camera_info and odom instead of the sensor-data profile (best effort) (start-up only).
+    reliable: false
+    # Largest stamp difference (s) at which a detection array still pairs with an image.
+    sync_slop: 0.0
+    # Messages buffered per stream while waiting for a partner.
+    sync_queue: 30
+    # class_id written into results[0] of every published track.
+    class_id: pedestrian
+    # Place tracks in the world and apply the safe distance when camera_info and odom are available.
+    calibrate: true
+    # Camera mount height above the ground (m).
+    camera_height: 1.5
+    # Camera pitch below the horizon (rad, positive looks down).
+    camera_pitch: 0.0
+    # Seconds of odometry kept for interpolating the ego pose (eq. 1).
+    odom_buffer: 10.0
+    # Largest odometry gap (s) interpolated across; beyond it calibration is skipped for the frame.
+    max_odom_gap: 0.5
+    # Publish tracks/markers (MarkerArray in the odom frame) when calibrated.
+    publish_markers: true
+    # Publish tracks/image, the input image annotated with the tracks.
+    publish_debug_image: false
+    # Period of /diagnostics (s).
+    diagnostics_period: 1.0
+    # Per-frame processing time (p99) above which diagnostics report WARN (ms).
+    max_processing_ms: 50.0
+    # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
+    # Detections scoring below this are dropped before anything else (detector units).
+    # min_confidence: -1000000000.0
+    # Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), because score scales differ between detectors and scenes; when false, min_confidence alone is used.
+    # adaptive_confidence: true
+    # Quantile of recent scores above which a detection is 'high' (first pass, may start tracks).
+    # high_score_quantile: 0.2
+    # Quantile of recent scores below which a detection is discarded; between low and high it may only extend an existing track in the second pass.
+    # low_score_quantile: 0.0
+    # Number of most recent detection scores the quantiles are taken over.
+    # score_window: 500
+    # Non-maximum suppression IoU threshold; 1 disables NMS.
+    # nms_iou: 0.4
+    # Detections lower than this (pixels) are dropped.
+    # min_box_height: 0.0
+    # Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated (only when a camera model and ego pose are available).
+    # safe_distance: 50.0
+    # Kalman process/initial std of position and size, as a fraction of box height.
+    # std_position: 0.02
+    # Kalman process std of velocity, fraction of box height per frame.
+    # std_velocity: 0.004
+    # Kalman measurement std, fraction of box height.
+    # std_measurement: 0.15
+    # Search circle radius when just associated, in predicted box heights.
+    # search_radius_base: 1.5
+    # Growth of the search radius per unassociated frame, in box heights.
+    # search_radius_growth: 0.25
+    # Cap on the search radius, in box heights.
+    # search_radius_max: 3.0
+    # Use the spatial feature (ILDA-weighted colour histogram) in association.
+    # spatial: true
+    # Use the temporal feature (histogram of Horn-Schunck optical flow) in association.
+    # temporal: false
+    # Use the motion term (IoU of the Kalman-predicted box) in association.
+    # motion: true
+    # Hue bins of the colour histogram.
+    # hist_bins_hue: 8
+    # Saturation bins of the colour histogram.
+    # hist_bins_sat: 4
+    # Value bins of the colour histogram.
+    # hist_bins_val: 4
+    # Horizontal bands per box with a histogram each (2 = upper/lower body).
+    # hist_stripes: 2
+    # Frames over which a track's spatial/temporal model is averaged.
+    # feature_history: 10
+    # Discriminant directions ILDA keeps.
+    # ilda_components: 8
+    # Ridge added to the within-class scatter, relative to its mean trace.
+    # ilda_regularization: 0.1
+    # Mix of ILDA weights into the histogram weighting: 0 = plain histogram, 1 = pure ILDA weights.
+    # ilda_blend: 0.5
+    # Cosine similarity mapped to 0 in the spatial term; [floor, 1] is rescaled to [0, 1] so the term separates look-alikes.
+    # spatial_floor: 0.9
+    # Width (pixels) of the grey image Horn-Schunck runs on.
+    # flow_width: 160
+    # Horn-Schunck smoothness weight (intensity units 0..1).
+    # flow_alpha: 0.1
+    # Horn-Schunck iterations per frame.
+    # flow_iterations: 20
+    # Direction bins of the histogram of optical flow over [0, 2 pi).
+    # hof_bins: 8
+    # Width of the Gaussian applied to the HOF Bhattacharyya distance (eq. 6).
+    # hof_sigma: 0.5
+    # Fusion weight of the spatial similarity.
+    # weight_spatial: 0.35
+    # Fusion weight of the temporal similarity.
+    # weight_temporal: 0.1
+    # Fusion weight of the motion (IoU) similarity.
+    # weight_motion: 0.65
+    # Assigned pairs whose fused similarity is below this are rejected.
+    # match_threshold: 0.3
+    # Second association pass: low-score detections to unmatched tracks by IoU.
+    # second_pass: true
+    # Minimum IoU for a second-pass match.
+    # second_pass_iou: 0.4
+    # Associations needed before a track is confirmed and reported.
+    # min_hits: 4
+    # Associations after which a confidently detected track is confirmed early.
+    # fast_confirm_hits: 1
+    # A tentative track whose mean detection score reaches this quantile of the stream's recent scores is confirmed after fast_confirm_hits associations instead of min_hits; 1 disables.
+    # fast_confirm_quantile: 0.9
+    # Unassociated frames after which a confirmed track is removed.
+    # max_age: 15
+    # Unassociated frames after which a tentative track is removed.
+    # max_age_tentative: 0
+    # Confirmed tracks keep being reported with their Kalman-predicted box for up to this many unassociated frames (covers short detector misses); 0 reports only associated tracks.
+    # report_max_misses: 2
+    # Report an associated track with its detection's box rather than the Kalman-filtered box.
+    # report_detection_box: false
+    # A confirmed track is reported only while the mean score of its detections is at least this quantile of the stream's recent scores (suppresses persistent false detections); 0 disables.
+    # report_score_quantile: 0.35

@@ -1,0 +1,8 @@
+"""Error type of msg_adapters."""
+from __future__ import annotations
+
+from stmot_ros.errors import StmotError
+
+
+class AdapterError(StmotError, ValueError):
+    """A value cannot be put into, or read from, a ROS message; the message names the field."""

@@ -1,0 +1,352 @@
+"""``stmot_node``: a thin rclpy node around the core tracker.
+
+Subscribes (all names relative, remappable):
+  ``image`` (sensor_msgs/Image) or, with ``image_transport:=compressed``, ``<image>/compressed``
+  (sensor_msgs/CompressedImage, as image_transport names it); ``detections`` (vision_msgs/Detection2DArray);
+  ``camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry).
+Publishes: ``tracks`` (vision_msgs/Detection2DArray, the image's header; ``id`` = track id; world position in
+  ``results[0].pose`` when calibrated), ``tracks/markers`` (visualization_msgs/MarkerArray, odom frame),
+  ``tracks/image`` (sensor_msgs/Image, only with ``publish_debug_image``) and ``/diagnostics`` at
+  ``diagnostics_period``.
+
+Each detection array is paired with the image of the same stamp (or within ``sync_slop``) by
+:class:`~stmot_ros.node.sync.StampSynchronizer`; odometry goes into a bounded pose buffer and the ego pose at
+the image stamp is interpolated (paper eq. 1). Frames are processed in stamp order in the subscription
+callbacks (single-threaded executor). Message layouts are handled by ``msg_adapters`` only. Bad input never
+stops the node: it is counted, reported in /diagnostics and logged (throttled).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import cv2
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from msg_adapters.camera import camera_info_calibration
+from msg_adapters.common import header_ns
+from msg_adapters.diagnostics import diagnostic_array
+from msg_adapters.errors import AdapterError
+from msg_adapters.factory import RclpyFactory
+from msg_adapters.geometry import odometry_pose
+from msg_adapters.images import bgr8_image, compressed_image_to_bgr, image_to_bgr
+from msg_adapters.markers import track_markers
+from msg_adapters.vision import track_array, valid_detection_rows
+from stmot_ros.core.calibration import CameraModel, CalibrationError, EgoPose, PoseBuffer
+from stmot_ros.core.config import TrackerConfig, to_mapping
+from stmot_ros.core.detection import Detections
+from stmot_ros.core.tracker import FrameInput, Tracker
+from stmot_ros.errors import ConfigError, StmotError
+from stmot_ros.node import params
+from stmot_ros.node.stats import NodeStats
+from stmot_ros.node.sync import StampSynchronizer
+
+NS = 1_000_000_000
+TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame means the source restarted (bag loop)
+RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
+
+
+class StmotNode(Node):
+    """The tracking node; see the module docstring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("stmot_node", **kwargs)
+        self.settings, config = params.declare(self)
+        self.tracker = Tracker(config)
+        self.stats = NodeStats()
+        self._factory = RclpyFactory()
+        self._sync: StampSynchronizer[Any, Any] = StampSynchronizer(int(self.settings.sync_slop * NS),
+                                                                    self.settings.sync_queue)
+        self._poses = PoseBuffer(maxlen=4096)
+        self._odom_frame = "odom"
+        self._calibration: Any = None
+        self._camera: CameraModel | None = None
+        self._last_frame_ns: int | None = None
+        self._published_ids: set[int] = set()
+        self._warned: dict[str, float] = {}
+        self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        s = self.settings
+        in_qos = QoSProfile(depth=max(10, s.sync_queue), reliability=ReliabilityPolicy.RELIABLE) if s.reliable \
+            else qos_profile_sensor_data
+        from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+        from nav_msgs.msg import Odometry
+        from vision_msgs.msg import Detection2DArray
+        from visualization_msgs.msg import MarkerArray
+        from diagnostic_msgs.msg import DiagnosticArray
+        image_topic = self.resolve_topic_name("image")
+        if s.image_transport == "compressed":
+            self.create_subscription(CompressedImage, image_topic + "/compressed", self._on_image, in_qos)
+        else:
+            self.create_subscription(Image, image_topic, self._on_image, in_qos)
+        self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos)
+        self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
+        self.create_subscription(Odometry, "odom", self._on_odom, in_qos)
+        out_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_tracks = self.create_publisher(Detection2DArray, "tracks", out_qos)
+        self._pub_markers = self.create_publisher(MarkerArray, "tracks/markers", out_qos)
+        self._pub_image = self.create_publisher(Image, "tracks/image", qos_profile_sensor_data)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_timer = self.create_timer(s.diagnostics_period, self._diagnostics,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"tracking {image_topic}{'/compressed' if s.image_transport == 'compressed' else ''} + "
+            f"{self.resolve_topic_name('detections')} -> {self.resolve_topic_name('tracks')} "
+            f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s)")
+
+    # ------------------------------------------------------------------ inputs
+    def _on_image(self, msg: Any) -> None:
+        self.stats.tick("image", time.monotonic())
+        self._offer(header_ns(msg), msg, is_image=True)
+
+    def _on_detections(self, msg: Any) -> None:
+        self.stats.tick("detections", time.monotonic())
+        self._offer(header_ns(msg), msg, is_image=False)
+
+    def _offer(self, stamp: int, msg: Any, is_image: bool) -> None:
+        if self._last_frame_ns is not None and stamp < self._last_frame_ns - TIME_JUMP_BACK_NS:
+            self._reset(f"time went backwards ({(self._last_frame_ns - stamp) / NS:.2f} s): the source restarted "
+                        "(a looped bag?); tracker reset", stamp)
+        elif self._restart is not None:
+            newest, until = self._restart
+            if time.monotonic() > until:
+                self._restart = None
+            elif stamp > newest + TIME_JUMP_BACK_NS:
+                self.stats.drop("stale_after_reset")  # a straggler of the stream before the restart
+                return
+            else:
+                self._restart = (max(newest, stamp), until)
+        pairs = self._sync.add_image(stamp, msg) if is_image else self._sync.add_detections(stamp, msg)
+        for stamp_ns, image_msg, det_msg in pairs:
+            self._process(stamp_ns, image_msg, det_msg)
+
+    def _on_camera_info(self, msg: Any) -> None:
+        self.stats.tick("camera_info", time.monotonic())
+        try:
+            calib = camera_info_calibration(msg)
+        except AdapterError as e:
+            self.stats.drop("bad_camera_info")
+            self._warn("camera_info", f"camera_info rejected: {e}")
+            return
+        if calib != self._calibration:
+            self._calibration = calib
+            self._camera = self._camera_model(calib)
+
+    def _camera_model(self, calib: Any) -> CameraModel | None:
+        fx, _, cx, _, fy, cy, *_ = calib.k
+        try:
+            return CameraModel(fx, fy, cx, cy, calib.width, calib.height, self.settings.camera_height,
+                               self.settings.camera_pitch)
+        except StmotError as e:
+            self._warn("camera_model", f"camera model invalid, calibration off: {e}")
+            return None
+
+    def _on_odom(self, msg: Any) -> None:
+        self.stats.tick("odom", time.monotonic())
+        try:
+            x, y, yaw = odometry_pose(msg)
+            pose = EgoPose(header_ns(msg) / NS, x, y, yaw)
+            if not self._poses.add(pose):
+                self._poses.clear()
+                self._poses.add(pose)
+                self._warn("odom_back", "odometry time went backwards: pose buffer cleared")
+        except (AdapterError, CalibrationError, ValueError) as e:
+            self.stats.drop("bad_odom")
+            self._warn("odom", f"odometry rejected: {e}")
+            return
+        self._odom_frame = str(msg.header.frame_id) or "odom"
+
+    # ------------------------------------------------------------------ one frame
+    def _process(self, stamp_ns: int, image_msg: Any, det_msg: Any) -> None:
+        t0 = time.perf_counter()
+        self._last_frame_ns = stamp_ns
+        image = self._decode(image_msg)
+        if image is None and (self.tracker.config.spatial or self.tracker.config.temporal):
+            self.stats.drop("bad_image")
+            return
+        dets = self._detections(det_msg)
+        camera, pose = self._calibration_inputs(stamp_ns)
+        outputs = self.tracker.step(FrameInput(dets, image, camera, pose))
+        frame_id = str(image_msg.header.frame_id)
+        self._publish(stamp_ns, frame_id, outputs, image)
+        self.stats.frames += 1
+        self.stats.processing_ms.add(1000.0 * (time.perf_counter() - t0))
+        lag = self.get_clock().now().nanoseconds - stamp_ns
+        if 0 <= lag < 60 * NS:  # only meaningful when stamps and the node clock share a time base
+            self.stats.latency_ms.add(lag / 1e6)
+
+    def _decode(self, msg: Any) -> np.ndarray | None:
+        try:
+            if self.settings.image_transport == "compressed":
+                return compressed_image_to_bgr(msg)
+            return image_to_bgr(msg)
+        except AdapterError as e:
+            self._warn("image", f"image skipped: {e}")
+            return None
+
+    def _detections(self, msg: Any) -> Detections:
+        rows, bad = valid_detection_rows(msg)
+        if bad:
+            self.stats.drop("bad_boxes", bad)
+            self._warn("boxes", f"{bad} detection(s) with non-finite or non-positive boxes dropped")
+        return Detections(rows.boxes, rows.scores)
+
+    def _calibration_inputs(self, stamp_ns: int) -> tuple[CameraModel | None, EgoPose | None]:
+        if not self.settings.calibrate:
+            return None, None
+        if self._camera is None:
+            self._warn("no_camera_info", "no camera_info received: world placement and safe distance are off")
+            return None, None
+        if not len(self._poses):
+            self._warn("no_odom", "no odometry received: world placement and safe distance are off")
+            return None, None
+        t = stamp_ns / NS
+        try:
+            pose = self._poses.at(t, max_extrapolation=self.settings.max_odom_gap, extrapolate="hold")
+        except CalibrationError as e:
+            self.stats.drop("odom_gap")
+            self._warn("odom_gap", f"no ego pose at {t:.3f} s: {e}")
+            return None, None
+        return self._camera, pose
+
+    # ------------------------------------------------------------------ outputs
+    def _publish(self, stamp_ns: int, frame_id: str, outputs: Sequence[Any], image: np.ndarray | None) -> None:
+        f = self._factory
+        boxes = np.array([o.box for o in outputs]).reshape(-1, 4)
+        scores = [o.score for o in outputs]
+        ids = [o.track_id for o in outputs]
+        positions = [o.world_xy for o in outputs]
+        msg = track_array(f, stamp_ns, frame_id, boxes, scores, ids, self.settings.class_id, positions)
+        self._pub_tracks.publish(msg)
+        live = {t.track_id for t in self.tracker.live_tracks()}
+        if self.settings.publish_markers:
+            placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]
+            ended = sorted(self._published_ids - live)
+            if placed or ended:
+                self._pub_markers.publish(track_markers(f, stamp_ns, self._odom_frame, placed, ended))
+            self._published_ids = (self._published_ids | {tid for tid, _ in placed}) & live
+        if self.settings.publish_debug_image and image is not None:
+            self._pub_image.publish(bgr8_image(f, stamp_ns, frame_id, annotate(image, outputs)))
+
+    # ------------------------------------------------------------------ parameters, diagnostics
+    def _on_set_parameters(self, changed: list[Any]) -> SetParametersResult:
+        try:
+            node_changes, tracker_changes = params.split_changes({p.name: p.value for p in changed})
+            settings = params.node_settings({**params.dataclasses.asdict(self.settings), **node_changes})
+            config = self.tracker.config.replace(**tracker_changes) if tracker_changes else self.tracker.config
+        except ConfigError as e:
+            return SetParametersResult(successful=False, reason=str(e))
+        self.settings = settings
+        self._sync.slop_ns = int(settings.sync_slop * NS)
+        if self._calibration is not None:
+            self._camera = self._camera_model(self._calibration)
+        if config != self.tracker.config:
+            self.tracker.reconfigure(config)
+            self.get_logger().info(f"tracker reconfigured: {', '.join(sorted(tracker_changes))}")
+        return SetParametersResult(successful=True)
+
+    def _diagnostics(self) -> None:
+        now = time.monotonic()
+        st, sc = self.stats, self._sync.counters
+        values: dict[str, object] = {f"rate_{k}_hz": m.rate(now) for k, m in sorted(st.rates.items())}
+        values.update(frames=st.frames, live_tracks=sum(1 for t in self.tracker.live_tracks() if t.is_confirmed),
+                      processing_p50_ms=st.processing_ms.p(50), processing_p99_ms=st.processing_ms.p(99),
+                      latency_p50_ms=st.latency_ms.p(50), latency_p99_ms=st.latency_ms.p(99),
+                      unpaired_images=sc.unpaired_images, unpaired_detections=sc.unpaired_detections,
+                      late=sc.late, overflow=sc.overflow, resets=st.resets,
+                      calibrated=self._camera is not None and len(self._poses) > 0)
+        values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
+        level, message = self._health(values)
+        self._pub_diag.publish(diagnostic_array(self._factory, self.get_clock().now().nanoseconds,
+                                                "stmot_ros: tracker", self.get_fully_qualified_name(),
+                                                level, message, values))
+
+    def _health(self, v: dict[str, object]) -> tuple[str, str]:
+        rates = {k: float(x) for k, x in v.items() if k.startswith("rate_")}  # type: ignore[arg-type]
+        if not any(rates.values()):
+            return "WARN" if self.stats.frames else "OK", "no input" if self.stats.frames else "waiting for input"
+        if rates.get("rate_image_hz", 0.0) > 0 and not rates.get("rate_detections_hz"):
+            return "ERROR", "images arrive but no detections: check the detections topic"
+        if rates.get("rate_detections_hz", 0.0) > 0 and not rates.get("rate_image_hz"):
+            return "ERROR", "detections arrive but no images: check the image topic and image_transport"
+        problems = []
+        p99 = float(v["processing_p99_ms"])  # type: ignore[arg-type]
+        if p99 > self.settings.max_processing_ms:
+            problems.append(f"processing p99 {p99:.1f} ms > {self.settings.max_processing_ms} ms")
+        unpaired = int(v["unpaired_images"]) + int(v["unpaired_detections"])  # type: ignore[call-overload]
+        if unpaired:
+            problems.append(f"{unpaired} unpaired message(s): stamps of image and detections differ "
+                            "(raise sync_slop?)")
+        if not v["calibrated"] and self.settings.calibrate:
+            problems.append("calibration off (no camera_info or odometry)")
+        return ("WARN", "; ".join(problems)) if problems else ("OK", "tracking")
+
+    def _reset(self, reason: str, restart_stamp: int) -> None:
+        self._restart = (restart_stamp, time.monotonic() + RESTART_GRACE_S)
+        self.tracker.reset()
+        self._sync.reset()
+        self._poses.clear()
+        self._published_ids.clear()
+        self._last_frame_ns = None
+        self.stats.resets += 1
+        self.get_logger().warning(reason)
+
+    def _warn(self, key: str, text: str, period: float = 5.0) -> None:
+        now = time.monotonic()
+        if now - self._warned.get(key, -1e9) >= period:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+
+def annotate(image: np.ndarray, outputs: Sequence[Any]) -> np.ndarray:
+    """A copy of ``image`` with each track's box and id drawn (OpenCV)."""
+    out = image.copy()
+    for o in outputs:
+        x, y, w, h = (int(round(v)) for v in o.box)
+        colour = tuple(int(c) for c in np.random.default_rng(o.track_id).integers(64, 256, 3))
+        cv2.rectangle(out, (x, y), (x + w, y + h), colour, 2)
+        cv2.putText(out, str(o.track_id), (x, max(12, y - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2)
+    return out
+
+
+def default_dds_profile() -> None:
+    """Use the shipped Fast DDS profile (large shared-memory segment) unless the user chose one."""
+    profile = Path(__file__).resolve().parents[2] / "config" / "fastdds_shm.xml"
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ and profile.is_file():
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``stmot_node`` / ``stmot node``: ROS arguments (``--ros-args ...``) are passed on."""
+    default_dds_profile()
+    args = list(sys.argv if argv is None else ["stmot_node", *argv])
+    rclpy.init(args=args)
+    node: StmotNode | None = None
+    try:
+        node = StmotNode()
+        rclpy.spin(node)
+    except ConfigError as e:
+        print(f"stmot_node: error: {e}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,139 @@
+"""The node's parameters: every tracker config field plus the node's own, each declared once.
+
+Descriptions and ranges come from one table: :data:`stmot_ros.core.config.FIELD_SPECS` for the tracker and
+:data:`NODE_SPECS` here. Float parameters are declared with dynamic typing so that ``-p x:=30`` (an integer on
+the command line) is accepted and converted; ranges are then enforced by the validating callback (rclpy only
+checks ``floating_point_range`` for double values).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from stmot_ros.core.config import FIELD_SPECS, FieldSpec, TrackerConfig, from_mapping, preset, to_mapping
+from stmot_ros.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """The node's own settings (units in :data:`NODE_SPECS`)."""
+
+    preset: str = "default"
+    image_transport: str = "raw"
+    reliable: bool = False
+    sync_slop: float = 0.0
+    sync_queue: int = 30
+    class_id: str = "pedestrian"
+    calibrate: bool = True
+    camera_height: float = 1.5
+    camera_pitch: float = 0.0
+    odom_buffer: float = 10.0
+    max_odom_gap: float = 0.5
+    publish_markers: bool = True
+    publish_debug_image: bool = False
+    diagnostics_period: float = 1.0
+    max_processing_ms: float = 50.0
+
+
+NODE_SPECS: dict[str, FieldSpec] = {
+    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default or paper (start-up "
+                        "only)."),
+    "image_transport": FieldSpec("raw: subscribe sensor_msgs/Image on 'image'; compressed: "
+                                 "sensor_msgs/CompressedImage on 'image/compressed' (start-up only)."),
+    "reliable": FieldSpec("Reliable QoS for image, detections, camera_info and odom instead of the sensor-data "
+                          "profile (best effort) (start-up only)."),
+    "sync_slop": FieldSpec("Largest stamp difference (s) at which a detection array still pairs with an image.",
+                           0.0, 1.0),
+    "sync_queue": FieldSpec("Messages buffered per stream while waiting for a partner.", 1, 1000),
+    "class_id": FieldSpec("class_id written into results[0] of every published track."),
+    "calibrate": FieldSpec("Place tracks in the world and apply the safe distance when camera_info and odom "
+                           "are available."),
+    "camera_height": FieldSpec("Camera mount height above the ground (m).", 0.01, 100.0),
+    "camera_pitch": FieldSpec("Camera pitch below the horizon (rad, positive looks down).", -1.5, 1.5),
+    "odom_buffer": FieldSpec("Seconds of odometry kept for interpolating the ego pose (eq. 1).", 0.1, 600.0),
+    "max_odom_gap": FieldSpec("Largest odometry gap (s) interpolated across; beyond it calibration is skipped "
+                              "for the frame.", 0.001, 60.0),
+    "publish_markers": FieldSpec("Publish tracks/markers (MarkerArray in the odom frame) when calibrated."),
+    "publish_debug_image": FieldSpec("Publish tracks/image, the input image annotated with the tracks."),
+    "diagnostics_period": FieldSpec("Period of /diagnostics (s).", 0.05, 60.0),
+    "max_processing_ms": FieldSpec("Per-frame processing time (p99) above which diagnostics report WARN (ms).",
+                                   0.1, 10000.0),
+}
+
+STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable"})
+_NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
+_TRACKER_FIELDS = {f.name: f for f in fields(TrackerConfig)}
+
+
+def _descriptor(name: str, spec: FieldSpec, kind: type) -> ParameterDescriptor:
+    desc = ParameterDescriptor(name=name, description=spec.description, read_only=name in STARTUP_ONLY)
+    low = -1e300 if spec.low is None else spec.low
+    high = 1e300 if spec.high is None else spec.high
+    if kind is float:
+        desc.dynamic_typing = True
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+        desc.additional_constraints = f"a number in [{low}, {high}] (integers are accepted)"
+    elif kind is int and kind is not bool:
+        desc.integer_range = [IntegerRange(from_value=int(max(low, -2**63)), to_value=int(min(high, 2**63 - 1)),
+                                           step=1)]
+    return desc
+
+
+def declare(node: Any) -> tuple[NodeSettings, TrackerConfig]:
+    """Declare every parameter on ``node`` (an rclpy Node) and return the validated start-up values.
+
+    Raises :class:`ConfigError` naming the parameter when an override is of the wrong type or out of range.
+    """
+    settings_defaults = dataclasses.asdict(NodeSettings())
+    values: dict[str, Any] = {}
+    for name, default in settings_defaults.items():
+        kind = type(default)
+        node.declare_parameter(name, default, _descriptor(name, NODE_SPECS[name], kind))
+        values[name] = node.get_parameter(name).value
+    settings = node_settings(values)
+    base = to_mapping(preset(settings.preset))
+    tracker_values: dict[str, Any] = {}
+    for name, default in base.items():
+        kind = type(_TRACKER_FIELDS[name].default)
+        node.declare_parameter(name, default, _descriptor(name, FIELD_SPECS[name], kind))
+        tracker_values[name] = node.get_parameter(name).value
+    return settings, from_mapping(tracker_values, source="parameters")
+
+
+def node_settings(values: dict[str, Any]) -> NodeSettings:
+    """Validated :class:`NodeSettings` from parameter values (ints accepted for floats)."""
+    kwargs: dict[str, Any] = {}
+    for name, value in values.items():
+        kind = type(_NODE_FIELDS[name].default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if kind is bool and not isinstance(value, bool) or kind is str and not isinstance(value, str) or \
+                kind in (int, float) and (isinstance(value, bool) or not isinstance(value, kind)):
+            raise ConfigError(f"parameter {name}: expected {kind.__name__}, got {value!r}")
+        spec = NODE_SPECS[name]
+        if kind in (int, float) and (spec.low is not None and value < spec.low or
+                                     spec.high is not None and value > spec.high):
+            raise ConfigError(f"parameter {name}: {value!r} is outside [{spec.low}, {spec.high}]")
+        kwargs[name] = value
+    settings = NodeSettings(**kwargs)
+    if settings.image_transport not in ("raw", "compressed"):
+        raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not raw or compressed")
+    if settings.preset not in ("default", "paper"):
+        raise ConfigError(f"parameter preset: {settings.preset!r} is not default or paper")
+    return settings
+
+
+def split_changes(changes: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(node setting changes, tracker config changes) of a parameter update; unknown names raise."""
+    node_changes, tracker_changes = {}, {}
+    for name, value in changes.items():
+        if name in _NODE_FIELDS:
+            node_changes[name] = value
+        elif name in _TRACKER_FIELDS:
+            tracker_changes[name] = value
+        elif name != "use_sim_time":
+            raise ConfigError(f"unknown parameter {name}")
+    return node_changes, tracker_changes

@@ -1,0 +1,142 @@
+"""Drive a real ``stmot_node`` process over real DDS from the test process (rclpy in its own context)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from msg_adapters.factory import RclpyFactory
+from msg_adapters.images import bgr8_image
+from msg_adapters.vision import detection_array, detection_array_rows
+from test.ros_env import DomainClaim, rclpy_context, wait_for_publishers, wait_for_subscriptions
+
+NS = 1_000_000_000
+H, W = 240, 320
+
+
+def scene_frame(k: int, rng_seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Frame ``k`` of a tiny scene: two textured boxes moving apart; returns (BGR image, tlwh boxes (2, 4))."""
+    rng = np.random.default_rng(rng_seed)
+    img = rng.integers(90, 140, size=(H, W, 3)).astype(np.uint8)
+    boxes = np.array([[40.0 + 3 * k, 60.0, 24.0, 64.0], [250.0 - 3 * k, 70.0, 24.0, 64.0]])
+    for (x, y, w, h), colour in zip(boxes, ((40, 40, 200), (200, 60, 30))):
+        img[int(y):int(y + h), int(x):int(x + w)] = colour
+    return img, boxes
+
+
+@contextmanager
+def node_process(claim: DomainClaim, ros_args: Sequence[str], log: Path) -> Iterator[subprocess.Popen]:
+    """Start ``stmot_node`` with ``--ros-args ros_args``; stops it (SIGINT, then kill) on exit."""
+    cmd = [sys.executable, "-m", "stmot_ros.node.node", "--ros-args", *ros_args]
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(cmd, env=claim.env(), stdout=out, stderr=subprocess.STDOUT)
+        try:
+            yield proc
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(2)
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+
+
+class Harness:
+    """Publishers for image/detections/camera_info/odom and subscribers for tracks and /diagnostics."""
+
+    def __init__(self, context: Any, reliable: bool = True) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from sensor_msgs.msg import CameraInfo, Image
+        from nav_msgs.msg import Odometry
+        from vision_msgs.msg import Detection2DArray
+
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = Node("stmot_test_harness", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE) if reliable else qos_profile_sensor_data
+        self.f = RclpyFactory()
+        self.pub_image = self.node.create_publisher(Image, "/image", qos)
+        self.pub_dets = self.node.create_publisher(Detection2DArray, "/detections", qos)
+        self.pub_info = self.node.create_publisher(CameraInfo, "/camera_info", qos)
+        self.pub_odom = self.node.create_publisher(Odometry, "/odom", qos)
+        self.tracks: dict[int, Any] = {}
+        self.diagnostics: list[Any] = []
+        self.node.create_subscription(Detection2DArray, "/tracks", self._on_tracks,
+                                      QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+
+    def _on_tracks(self, msg: Any) -> None:
+        self.tracks[msg.header.stamp.sec * NS + msg.header.stamp.nanosec] = msg
+
+    def wait_ready(self, timeout: float = 20.0) -> None:
+        wait_for_subscriptions(self.pub_image, executor=self.executor, timeout=timeout)
+        wait_for_subscriptions(self.pub_dets, executor=self.executor, timeout=timeout)
+        sub = next(s for s in self.node.subscriptions if s.topic_name == "/tracks")
+        wait_for_publishers(sub, executor=self.executor, timeout=timeout)
+
+    def publish_frame(self, stamp_ns: int, image: np.ndarray | None, boxes: np.ndarray,
+                      scores: Sequence[float] | None = None) -> None:
+        scores = [50.0] * len(boxes) if scores is None else scores
+        if image is not None:
+            self.pub_image.publish(bgr8_image(self.f, stamp_ns, "camera", image))
+        self.pub_dets.publish(detection_array(self.f, stamp_ns, "camera", boxes, scores))
+
+    def spin_until(self, predicate: Any, timeout: float = 15.0, what: str = "condition") -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def track_ids(self, stamp_ns: int) -> list[str]:
+        rows = detection_array_rows(self.tracks[stamp_ns])
+        return list(rows.ids)
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 15.0) -> Any:
+        """Call a service of the node under test (waits for it) and return the response."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            self.spin_until(client.service_is_ready, timeout, f"service {name}")
+            future = client.call_async(request)
+            self.spin_until(future.done, timeout, f"response of {name}")
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def get_parameters(self, names: Sequence[str]) -> dict[str, Any]:
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        resp = self.call(GetParameters, "/stmot_node/get_parameters", GetParameters.Request(names=list(names)))
+        return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values)}
+
+    def set_parameters(self, values: dict[str, Any]) -> list[Any]:
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        return list(self.call(SetParameters, "/stmot_node/set_parameters", req).results)
+
+    def close(self) -> None:
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@contextmanager
+def harness(claim: DomainClaim, reliable: bool = True) -> Iterator[Harness]:
+    with rclpy_context(claim.domain_id) as ctx:
+        h = Harness(ctx, reliable)
+        try:
+            yield h
+        finally:
+            h.close()

@@ -1,0 +1,126 @@
+"""The tracking node in its own process over real DDS: tracking, parameters, diagnostics, bad input."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test.node.harness import NS, harness, node_process, scene_frame
+from test.ros_env import claim_domain
+
+pytest.importorskip("vision_msgs.msg")
+
+BASE_ARGS = ["-p", "reliable:=true", "-p", "calibrate:=false", "-p", "diagnostics_period:=0.2",
+             "-r", "image:=/image", "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
+T0 = 1_700_000_000 * NS
+PERIOD = NS // 25
+
+
+def _run_frames(h, frames: range, **kw) -> None:
+    for k in frames:
+        img, boxes = scene_frame(k)
+        h.publish_frame(T0 + k * PERIOD, img, boxes, **kw)
+    last = T0 + frames[-1] * PERIOD
+    h.spin_until(lambda: last in h.tracks, what=f"tracks of frame {frames[-1]}")
+
+
+def test_node_tracks_two_objects_with_stable_ids(tmp_path: Path) -> None:
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        _run_frames(h, range(20))
+        assert len(h.tracks) == 20, "a frame was lost"
+        first, last = sorted(h.tracks)[8], sorted(h.tracks)[-1]
+        assert len(h.track_ids(first)) == 2
+        assert sorted(h.track_ids(first)) == sorted(h.track_ids(last))
+        msg = h.tracks[last]
+        assert msg.header.frame_id == "camera"
+        assert msg.detections[0].results[0].hypothesis.class_id == "pedestrian"
+
+
+def test_parameters_from_yaml_and_command_line(tmp_path: Path) -> None:
+    yaml_file = tmp_path / "p.yaml"
+    yaml_file.write_text("stmot_node:\n  ros__parameters:\n    max_age: 7\n    class_id: car\n")
+    shipped = Path(__file__).resolve().parents[2] / "config" / "stmot.yaml"
+    args = [*BASE_ARGS, "--params-file", str(shipped), "--params-file", str(yaml_file), "-p", "min_hits:=2",
+            "-p", "safe_distance:=30"]
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        got = h.get_parameters(["max_age", "class_id", "min_hits", "safe_distance", "nms_iou"])
+        assert got["max_age"] == 7 and got["class_id"] == "car" and got["min_hits"] == 2
+        assert got["safe_distance"] == 30  # an integer on the command line is accepted for a float
+        _run_frames(h, range(6))
+        assert h.tracks[max(h.tracks)].detections[0].results[0].hypothesis.class_id == "car"
+
+
+def test_runtime_parameter_change_takes_effect_and_bad_values_are_rejected(tmp_path: Path) -> None:
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        results = h.set_parameters({"nms_iou": 3.0})
+        assert not results[0].successful and "nms_iou" in results[0].reason
+        results = h.set_parameters({"image_transport": "compressed"})
+        assert not results[0].successful  # start-up only
+        _run_frames(h, range(8))
+        assert all(d.results[0].hypothesis.class_id == "pedestrian" for d in h.tracks[max(h.tracks)].detections)
+        assert all(r.successful for r in h.set_parameters({"class_id": "cyclist", "max_age": 3}))
+        _run_frames(h, range(8, 12))
+        assert h.tracks[max(h.tracks)].detections[0].results[0].hypothesis.class_id == "cyclist"
+        assert h.get_parameters(["max_age"])["max_age"] == 3
+
+
+def test_diagnostics_count_unpaired_detections(tmp_path: Path) -> None:
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        _run_frames(h, range(5))
+        for k in range(5, 8):   # detections whose images never come
+            _, boxes = scene_frame(k)
+            h.publish_frame(T0 + k * PERIOD, None, boxes)
+        _run_frames(h, range(8, 10))
+
+        def counted() -> bool:
+            from msg_adapters.diagnostics import diagnostic_values
+            return any(diagnostic_values(d)[2].get("unpaired_detections") == "3" for d in h.diagnostics)
+        h.spin_until(counted, what="diagnostics reporting 3 unpaired detections")
+        from msg_adapters.diagnostics import diagnostic_values
+        level, message, values = diagnostic_values(h.diagnostics[-1])
+        assert level == 1 and "unpaired" in message
+        assert int(values["frames"]) == 7
+
+
+def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
+    """Random field values for a while; afterwards the node still tracks correctly."""
+    from msg_adapters.vision import detection_array
+    rng = np.random.default_rng(7)
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log") as proc, \
+            harness(claim) as h:
+        h.wait_ready()
+        from sensor_msgs.msg import Image
+        from vision_msgs.msg import Detection2D, Detection2DArray
+        for k in range(60):
+            stamp = T0 + k * PERIOD
+            img = Image()
+            img.header.stamp.sec, img.header.stamp.nanosec = divmod(stamp, NS)
+            img.height, img.width = int(rng.integers(0, 50)), int(rng.integers(0, 50))
+            img.encoding = str(rng.choice(["bgr8", "mono16", "yuv422", "", "rgb8"]))
+            img.step = int(rng.integers(0, 200))
+            img.data = bytes(rng.integers(0, 255, int(rng.integers(0, 3000))).astype(np.uint8))
+            h.pub_image.publish(img)
+            arr = Detection2DArray()
+            arr.header = img.header
+            for _ in range(int(rng.integers(0, 5))):
+                d = Detection2D()
+                d.bbox.center.position.x = float(rng.choice([np.nan, np.inf, -5.0, 1e12, 20.0]))
+                d.bbox.center.position.y = float(rng.normal(50, 100))
+                d.bbox.size_x = float(rng.choice([0.0, -3.0, np.nan, 10.0, 1e9]))
+                d.bbox.size_y = float(rng.choice([0.0, 12.0, np.inf, 30.0]))
+                arr.detections.append(d)
+            h.pub_dets.publish(arr)
+        h.pub_dets.publish(detection_array(h.f, T0 + 61 * PERIOD, "camera", np.zeros((0, 4)), []))  # empty
+        _run_frames(h, range(70, 71))  # a valid frame after the noise: everything before it has been taken
+        # time goes backwards (a looped source): the tracker resets and tracks again
+        h.tracks.clear()
+        _run_frames(h, range(20))
+        assert proc.poll() is None, "the node died"
+        last = max(h.tracks)
+        assert sorted(h.track_ids(last)) == sorted(h.track_ids(sorted(h.tracks)[-5]))
+        assert len(h.track_ids(last)) == 2
