@@ -16,7 +16,9 @@ _MAX_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 
 def split_ns(ns: int) -> tuple[int, int]:
     """``(sec, nanosec)`` of a stamp in ns; AdapterError if it is not an int in [0, 2**31 s)."""
-    if isinstance(ns, bool) or not isinstance(ns, int):
+    if isinstance(ns, bool):
+        raise AdapterError(f"stamp {ns!r}: expected integer nanoseconds")
+    if not isinstance(ns, int):
         try:
             if int(ns) != ns:
                 raise ValueError

@@ -4,6 +4,9 @@
     stmot eval --gt PATH... --results OUT_DIR [--json FILE]
     stmot bench [PATH...] [--json FILE]
     stmot demo                       # the README's main command (tracks and scores the shared TUD-Campus)
+    stmot convert PATH... -o BAGS_DIR [--raw] [...]   # MOTChallenge -> rosbag2 (MCAP) bags
+    stmot export BAG --topic /tracks -o FILE.txt      # Detection2DArray topic -> MOTChallenge rows
+    stmot info BAG                                    # what ros2 bag info prints
 """
 from __future__ import annotations
 
@@ -111,6 +114,97 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_eval(argparse.Namespace(gt=[seq], results=out, json=out / "metrics.json"))
 
 
+def _convert_options(args: argparse.Namespace):
+    from stmot_ros.bags import ConvertOptions, parse_start_time
+    from stmot_ros.bags.conversion import DEFAULT_START_NS
+    return ConvertOptions(
+        raw=args.raw, camera_file=args.camera, hfov_deg=args.hfov, class_id=args.class_id, odom_csv=args.odom,
+        mount_height=args.mount_height, pitch_deg=args.pitch,
+        start_ns=parse_start_time(args.start_time) if args.start_time is not None else DEFAULT_START_NS,
+        skip_bad_frames=args.skip_bad_frames, overwrite=args.overwrite, verify_images=args.verify_images,
+        fsync=args.fsync, default_frame_rate=args.frame_rate)
+
+
+def cmd_convert(args: argparse.Namespace) -> int:
+    import signal
+
+    from tqdm import tqdm
+
+    from stmot_ros.bags import convert
+    options = _convert_options(args)
+    if args.bench:
+        return _bench_convert(args, options)
+    if args.output is None:
+        raise StmotError("convert: -o/--output is required (the folder that receives one bag per sequence)")
+    bars: list[tqdm] = []
+
+    def on_start(name: str, frames: int) -> None:
+        if bars:
+            bars.pop().close()
+        bars.append(tqdm(total=frames, desc=name, unit="frame", disable=args.quiet, leave=False))
+
+    def on_frame(_frame: int) -> None:
+        bars[-1].update()
+
+    def on_warning(text: str) -> None:
+        tqdm.write(f"stmot convert: warning: {text}", file=sys.stderr)
+
+    def on_term(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt  # so that the bag being written is removed, as on Ctrl-C
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        results = convert(args.paths, args.output, options, on_start=on_start, on_frame=on_frame,
+                          on_warning=on_warning)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        for bar in bars:
+            bar.close()
+    print(f"{'sequence':<20} {'frames':>7} {'skipped':>7} {'messages':>8} {'MB':>8} {'s':>7} {'MB/s':>8}  bag")
+    for r in results:
+        print(f"{r.sequence:<20} {r.frames:>7} {len(r.skipped):>7} {r.messages:>8} {r.mb:>8.1f} {r.seconds:>7.2f} "
+              f"{r.mb_per_s:>8.1f}  {r.bag}")
+    skipped = sum(len(r.skipped) for r in results)
+    if skipped:
+        print(f"stmot convert: {skipped} frame(s) skipped (--skip-bad-frames)", file=sys.stderr)
+    return 0
+
+
+def _bench_convert(args: argparse.Namespace, options) -> int:
+    from stmot_ros.bags.bench import bench_convert
+    from stmot_ros.mot15 import find_sequences
+    results = {}
+    print(f"{'sequence':<16} {'size':>9} {'mode':<8} {'frames/s':>9} {'MB/s':>8} {'ms':>8}  vs copy", flush=True)
+    for path in find_sequences(args.paths):
+        b = bench_convert(path, rounds=args.rounds, workdir=args.output, options=options)
+        results[b.sequence] = b.to_json()
+        for mode in ("copy", "default", "raw"):
+            m = getattr(b, mode)
+            print(f"{b.sequence:<16} {b.width:>4}x{b.height:<4} {mode:<8} {m.fps:>9.0f} {m.mb_per_s:>8.0f} "
+                  f"{m.seconds * 1e3:>8.1f}  {b.copy.seconds / m.seconds:.2f}", flush=True)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from stmot_ros.bags import export_topic, parse_start_time
+    res = export_topic(args.bag, args.topic, args.output, frame_rate=args.frame_rate,
+                       start_ns=parse_start_time(args.start_time) if args.start_time is not None else None)
+    print(f"{res.topic}: {res.messages} messages -> {res.rows} rows in {res.path} "
+          f"({res.clock.frame_rate:g} Hz, start {res.clock.start_ns} ns, from {res.clock.source})")
+    for ident, num in res.remapped_ids.items():
+        print(f"stmot export: warning: id {ident!r} is not an integer; written as {num}", file=sys.stderr)
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from stmot_ros.bags import bag_info
+    sys.stdout.write(bag_info(args.bag).format())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stmot", description="Online spatiotemporal multi-object tracker")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -140,6 +234,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mot15", type=Path, help="MOT15 folder or a sequence folder (default: shared/mot15)")
     p.add_argument("-o", "--output", type=Path, default=Path("results/demo"), help="output folder")
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("convert", help="MOTChallenge sequences -> rosbag2 bags (MCAP, vision_msgs)")
+    p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
+    p.add_argument("-o", "--output", type=Path, help="folder receiving one bag per sequence (with --bench: "
+                   "where the benchmark writes, default the system temp folder)")
+    p.add_argument("--raw", action="store_true", help="/camera/image_raw bgr8 instead of the passed-through JPEG")
+    p.add_argument("--camera", type=Path, help="camera_calibration YAML (default: ideal camera from --hfov)")
+    p.add_argument("--hfov", type=float, default=60.0, help="assumed horizontal field of view without --camera "
+                   "(deg, default 60)")
+    p.add_argument("--class-id", default="pedestrian", help="hypothesis class_id (default pedestrian)")
+    p.add_argument("--odom", type=Path, help="CSV t,x,y,yaw (s since frame 1, m, rad); default stationary")
+    p.add_argument("--mount-height", type=float, default=1.5, help="camera height above base_link (m, default 1.5)")
+    p.add_argument("--pitch", type=float, default=0.0, help="camera pitch, positive looking down (deg, default 0)")
+    p.add_argument("--start-time", help="stamp of frame 1: seconds since the epoch or ISO 8601 "
+                   "(default 2015-01-01T00:00:00Z)")
+    p.add_argument("--skip-bad-frames", action="store_true", help="warn and skip bad frames instead of failing")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output bags")
+    p.add_argument("--verify-images", action="store_true", help="fully decode every image (slower)")
+    p.add_argument("--fsync", action="store_true", help="flush each bag to disk before moving it into place")
+    p.add_argument("--frame-rate", type=float, default=30.0, help="frame rate when seqinfo.ini is missing")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--bench", action="store_true", help="measure conversion speed beside a plain copy instead")
+    p.add_argument("--rounds", type=int, default=5, help="with --bench: timed rounds (medians reported)")
+    p.add_argument("--json", type=Path, help="with --bench: also write the figures as JSON here")
+    p.set_defaults(func=cmd_convert)
+
+    p = sub.add_parser("export", help="a Detection2DArray topic of a bag -> MOTChallenge rows")
+    p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
+    p.add_argument("--topic", required=True, help="Detection2DArray topic, e.g. /tracks or /ground_truth")
+    p.add_argument("-o", "--output", type=Path, required=True, help="MOTChallenge .txt to write")
+    p.add_argument("--frame-rate", type=float, help="frame rate (default: from the bag)")
+    p.add_argument("--start-time", help="stamp of frame 1 (default: from the bag)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
+    p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
+    p.set_defaults(func=cmd_info)
     return parser
 
 

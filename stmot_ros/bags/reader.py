@@ -1,0 +1,140 @@
+"""``BagReader``: a rosbag2 bag (MCAP or SQLite3, any recorder) read with rosbags, and the frame clock that
+maps stamps back to 1-based MOTChallenge frame numbers.
+
+Messages are deserialized with the definitions embedded in the bag (rosbags' AnyReader checks them against
+their RIHS01 hashes); a bag without embedded definitions falls back to ROS 2 Jazzy's types plus vision_msgs.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+
+from msg_adapters.common import header_ns
+from msg_adapters.typestore import typestore
+from stmot_ros.bags import topics as T
+from stmot_ros.bags.errors import BagError
+from stmot_ros.bags.info import bag_info
+from stmot_ros.bags.writer import is_bag
+
+
+@dataclass(frozen=True)
+class FrameClock:
+    """Frame k is stamped ``start_ns + (k - 1) * 1e9 / frame_rate``; ``source`` tells where the two came from
+    (``custom_data``, ``camera_info``, ``given`` or a mix)."""
+
+    start_ns: int
+    frame_rate: float
+    source: str
+
+    def frame(self, stamp_ns: int, tolerance: float = 0.25) -> int:
+        """``round((stamp - start) * fps) + 1``; ValueError if the stamp is before frame 1 or further than
+        ``tolerance`` frames from the grid."""
+        pos = (stamp_ns - self.start_ns) * self.frame_rate / 1e9
+        k = round(pos)
+        if abs(pos - k) > tolerance:
+            raise ValueError(f"stamp {stamp_ns} ns is {pos:.3f} frames after the start, not on the frame grid "
+                             f"(start {self.start_ns} ns, {self.frame_rate:g} Hz, {self.source})")
+        if k < 0:
+            raise ValueError(f"stamp {stamp_ns} ns is before frame 1 (start {self.start_ns} ns, {self.source})")
+        return int(k) + 1
+
+
+class BagReader:
+    """Context manager over one bag folder (holding ``metadata.yaml``)."""
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = Path(path)
+        self._reader: AnyReader | None = None
+        self._custom: dict[str, str] | None = None
+
+    def __enter__(self) -> BagReader:
+        if not is_bag(self.path):
+            raise BagError(f"{self.path}: not a rosbag2 bag (a folder holding metadata.yaml)")
+        reader = AnyReader([self.path], default_typestore=typestore())
+        try:
+            reader.open()
+        except (AnyReaderError, OSError, KeyError, ValueError) as e:
+            raise BagError(f"{self.path}: cannot read bag: {e}") from e
+        self._reader = reader
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        reader, self._reader = self._reader, None
+        if reader is not None:
+            reader.close()
+
+    @property
+    def reader(self) -> AnyReader:
+        if self._reader is None:
+            raise BagError(f"{self.path}: bag is not open")
+        return self._reader
+
+    @property
+    def topics(self) -> dict[str, tuple[str, int]]:
+        """topic -> (message type, message count)."""
+        return {name: (info.msgtype or "", info.msgcount) for name, info in self.reader.topics.items()}
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """``custom_data`` of metadata.yaml (empty if none)."""
+        if self._custom is None:
+            self._custom = bag_info(self.path).custom_data
+        return dict(self._custom)
+
+    def messages(self, topic: str) -> Iterator[tuple[int, Any]]:
+        """(bag log time in ns, deserialized message) of every message on ``topic``, in log-time order."""
+        conns = [c for c in self.reader.connections if c.topic == topic]
+        if not conns:
+            raise BagError(f"{self.path}: no topic {topic} (topics: {', '.join(sorted(self.topics)) or 'none'})")
+        try:
+            for conn, stamp, raw in self.reader.messages(connections=conns):
+                yield stamp, self.reader.deserialize(raw, conn.msgtype)
+        except AnyReaderError as e:
+            raise BagError(f"{self.path}: {topic}: cannot decode message: {e}") from e
+
+    def frame_clock(self, *, frame_rate: float | None = None, start_ns: int | None = None) -> FrameClock:
+        """The clock of the bag's frames. Given values win; missing ones come from ``custom_data``
+        (``stmot.frame_rate``, ``stmot.start_time_ns``, written by ``stmot convert``) or else from the
+        ``/camera/camera_info`` header stamps (start = the first, rate = 1 / the median step)."""
+        sources = []
+        if frame_rate is not None or start_ns is not None:
+            sources.append("given")
+        custom = self.custom_data
+        if frame_rate is None and "stmot.frame_rate" in custom:
+            frame_rate = _number(custom["stmot.frame_rate"], "stmot.frame_rate", self.path)
+            sources.append("custom_data")
+        if start_ns is None and "stmot.start_time_ns" in custom:
+            start_ns = int(_number(custom["stmot.start_time_ns"], "stmot.start_time_ns", self.path))
+            if "custom_data" not in sources:
+                sources.append("custom_data")
+        if frame_rate is None or start_ns is None:
+            if T.CAMERA_INFO not in self.topics:
+                raise BagError(f"{self.path}: cannot tell the frame rate and start: no stmot custom_data and no "
+                               f"{T.CAMERA_INFO}; give them (--frame-rate, --start-time)")
+            stamps = np.unique(np.array([header_ns(m) for _, m in self.messages(T.CAMERA_INFO)], dtype=np.int64))
+            if start_ns is None:
+                start_ns = int(stamps[0])
+            if frame_rate is None:
+                if len(stamps) < 2:
+                    raise BagError(f"{self.path}: one {T.CAMERA_INFO} stamp is not enough for a frame rate; "
+                                   "give --frame-rate")
+                frame_rate = 1e9 / float(np.median(np.diff(stamps)))
+            sources.append("camera_info")
+        if not (math.isfinite(frame_rate) and frame_rate > 0):
+            raise BagError(f"{self.path}: frame rate {frame_rate!r} must be positive")
+        return FrameClock(int(start_ns), float(frame_rate), "+".join(sources))
+
+
+def _number(text: str, key: str, path: Path) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise BagError(f"{path}: custom_data {key}={text!r} is not a number") from None

@@ -1,0 +1,67 @@
+"""The direct CDR encoders write exactly what rosbags' serializer writes for the adapters' messages."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from msg_adapters import cdr
+from msg_adapters.errors import AdapterError
+from msg_adapters.factory import RosbagsFactory
+from msg_adapters.images import COMPRESSED_IMAGE, IMAGE, bgr8_image, compressed_image
+from msg_adapters.typestore import typestore
+from msg_adapters.vision import DETECTION_ARRAY, detection_array
+
+STAMP = 1_420_070_400_123_456_789
+
+
+@pytest.mark.parametrize("frame_id", ["camera", "c", "cam", "abcd", "abcde", "camera_optical_frame"])
+@pytest.mark.parametrize("class_id", ["pedestrian", "p", "pe", "ped", "pede", "car"])
+def test_detection_arrays_byte_identical(frame_id: str, class_id: str) -> None:
+    f, store = RosbagsFactory(), typestore()
+    rng = np.random.default_rng(len(frame_id) * 31 + len(class_id))
+    enc = cdr.Detection2DArrayEncoder(frame_id, class_id)
+    for n in (0, 1, 2, 3, 7):
+        boxes = rng.uniform(1, 500, (n, 4))
+        scores = rng.uniform(0, 1, n)
+        for ids in (None, [str(rng.integers(0, 10 ** rng.integers(1, 7))) if rng.random() > 0.3 else ""
+                           for _ in range(n)]):
+            want = bytes(store.serialize_cdr(detection_array(f, STAMP, frame_id, boxes, scores, ids, class_id),
+                                             DETECTION_ARRAY))
+            assert enc.encode(STAMP, boxes, scores, ids) == want
+            fast_ids = None if ids is None else [i.encode() for i in ids]
+            assert enc.encode(STAMP, boxes, scores, fast_ids, validate=False) == want
+
+
+def test_images_byte_identical() -> None:
+    f, store = RosbagsFactory(), typestore()
+    data = bytes(range(256)) * 5 + b"\xff\xd9"
+    for frame_id in ("camera", "c", "abcdefgh"):
+        for fmt in ("jpeg", "png", "rgb8; jpeg compressed bgr8"):
+            want = bytes(store.serialize_cdr(compressed_image(f, STAMP, frame_id, data, fmt), COMPRESSED_IMAGE))
+            parts = cdr.compressed_image_cdr(STAMP, frame_id, data, fmt)
+            assert b"".join(parts) == want and parts[1] is data
+            assert cdr.compressed_image_prefix(STAMP, frame_id, fmt, len(data)) + data == want
+        img = np.random.default_rng(1).integers(0, 255, (3, 5, 3), dtype=np.uint8)
+        want = bytes(store.serialize_cdr(bgr8_image(f, STAMP, frame_id, img), IMAGE))
+        assert b"".join(bytes(p) for p in cdr.bgr8_image_cdr(STAMP, frame_id, img)) == want
+
+
+def test_restamp() -> None:
+    f, store = RosbagsFactory(), typestore()
+    from msg_adapters.camera import CameraCalibration, camera_info
+    calib = CameraCalibration.from_fov(64, 48)
+    a = bytes(store.serialize_cdr(camera_info(f, 1, "camera", calib), "sensor_msgs/msg/CameraInfo"))
+    b = bytes(store.serialize_cdr(camera_info(f, STAMP, "camera", calib), "sensor_msgs/msg/CameraInfo"))
+    assert cdr.restamp(a, STAMP) == b
+    with pytest.raises(AdapterError, match="not a little-endian CDR"):
+        cdr.restamp(b"\x00\x00\x00\x00" + bytes(20), 1)
+
+
+def test_encoder_errors() -> None:
+    enc = cdr.Detection2DArrayEncoder("camera")
+    with pytest.raises(AdapterError, match="non-positive"):
+        enc.encode(1, [[1, 1, 0, 1]], [1.0])
+    with pytest.raises(AdapterError, match="NUL"):
+        cdr.Detection2DArrayEncoder("cam\x00era")
+    with pytest.raises(AdapterError, match="empty"):
+        cdr.compressed_image_prefix(1, "camera", "jpeg", 0)
