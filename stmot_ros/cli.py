@@ -7,6 +7,8 @@
     stmot convert PATH... -o BAGS_DIR [--raw] [...]   # MOTChallenge -> rosbag2 (MCAP) bags
     stmot export BAG --topic /tracks -o FILE.txt      # Detection2DArray topic -> MOTChallenge rows
     stmot info BAG                                    # what ros2 bag info prints
+    stmot replay BAG [--rate R] [--lockstep] [--record OUT --record-topics T...]   # ros2 bag play/record
+    stmot node --ros-args ...                         # the tracking node (stmot_node)
 """
 from __future__ import annotations
 
@@ -267,6 +269,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start-time", help="stamp of frame 1 (default: from the bag)")
     p.set_defaults(func=cmd_export)
 
+    from stmot_ros.replay.cli import add_parser as add_replay_parser
+    add_replay_parser(sub)
+
+    sub.add_parser("node", help="run the tracking node (stmot_node); pass ROS arguments after --ros-args",
+                   add_help=False)
+
     p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
     p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
     p.set_defaults(func=cmd_info)
@@ -274,6 +282,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["node"]:  # everything after "node" belongs to ROS (--ros-args ...)
+        from stmot_ros.node.node import main as node_main
+        return node_main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))

@@ -1,0 +1,172 @@
+"""``stmot replay BAG [options]``: play a rosbag2 (MCAP) bag over ROS 2, optionally recording topics meanwhile.
+
+    stmot replay BAG                                   # every topic, recorded timing and QoS
+    stmot replay BAG --rate 0 --wait-for-subscribers 1 # as fast as the subscribers take it, nothing lost
+    stmot replay BAG --lockstep --record out/tracks --record-topics /tracks   # frame by frame through the node
+    stmot replay BAG --topics /camera/image_raw --remap /camera/image_raw:=/image --clock 100 --loop
+
+This module is a thin layer over :func:`stmot_ros.replay.player.play`. ``add_parser(subparsers)`` adds the
+``replay`` sub-command to ``stmot``; ``run(args)`` runs it and returns the exit code (0 done, 130 after SIGINT,
+143 after SIGTERM; a :class:`ReplayError` propagates, which ``stmot`` reports with exit code 2; :func:`main`
+does the same on its own: ``python -m stmot_ros.replay.cli BAG ...``).
+
+Signals: the first SIGINT or SIGTERM stops the playback; a recording is closed into a valid bag and the summary
+is printed. A second SIGINT raises ``KeyboardInterrupt`` (the recording is still closed on the way out).
+Before ROS starts, ``FASTRTPS_DEFAULT_PROFILES_FILE`` is pointed at ``config/fastdds_shm.xml`` unless a
+profile file is already set (``--no-shm-profile`` leaves it unset).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any, Sequence
+
+from stmot_ros.errors import StmotError
+
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``replay`` arguments to ``p``."""
+    p.add_argument("bag", type=Path, help="rosbag2 bag folder (metadata.yaml + .mcap), or the .mcap inside it")
+    g = p.add_argument_group("what to play")
+    g.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="play only these bag topics")
+    g.add_argument("--remap", action="append", default=[], metavar="OLD:=NEW",
+                   help="publish bag topic OLD as NEW (may repeat)")
+    g.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
+                   help="start this many seconds after the bag's first message")
+    g.add_argument("--skip-unknown-types", action="store_true",
+                   help="leave out (with a warning) topics whose message type is not installed, instead of failing")
+    g.add_argument("--loop", action="store_true", help="play again from the start until stopped")
+    g.add_argument("--max-loops", type=int, default=None, metavar="N", help="with --loop: stop after N passes")
+    g = p.add_argument_group("timing")
+    g.add_argument("--rate", type=float, default=1.0,
+                   help="speed factor of the recorded timing; 0 = as fast as the subscribers take it "
+                        "(reliable, at most --window unacknowledged messages per topic)")
+    g.add_argument("--window", type=int, default=4, help="in-flight messages per topic with --rate 0 / --lockstep")
+    g.add_argument("--ack-timeout", type=float, default=30.0, metavar="SECONDS",
+                   help="longest wait for subscribers to acknowledge a window")
+    g.add_argument("--clock", nargs="?", type=float, const=40.0, default=None, metavar="HZ",
+                   help="publish /clock (rosgraph_msgs/Clock) with the bag time, at HZ (default 40) with "
+                        "--rate > 0, before each new log time with --rate 0")
+    g = p.add_argument_group("lockstep: wait for each frame's output before the next frame")
+    g.add_argument("--lockstep", action="store_true", help="enable lockstep playback")
+    g.add_argument("--lockstep-topic", default=None, metavar="TOPIC",
+                   help="bag topic whose header stamps define the frames (default /camera/image_raw or "
+                        "/camera/image_raw/compressed, whichever the bag has)")
+    g.add_argument("--lockstep-output", default="/tracks", metavar="TOPIC",
+                   help="topic whose message with the frame's header stamp ends the frame (default /tracks)")
+    g.add_argument("--lockstep-output-type", default=None, metavar="TYPE",
+                   help="type of the output topic (default: as its publishers announce it)")
+    g.add_argument("--lockstep-timeout", type=float, default=10.0, metavar="SECONDS",
+                   help="longest wait for one frame's output")
+    g = p.add_argument_group("matching")
+    g.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="before publishing, wait until each played topic (or each of --wait-topics) has N "
+                        "matched subscriptions")
+    g.add_argument("--wait-topics", nargs="+", default=[], metavar="TOPIC",
+                   help="published topics that --wait-for-subscribers applies to (default: all played topics; "
+                        "/clock may be named too)")
+    g.add_argument("--wait-timeout", type=float, default=30.0, metavar="SECONDS",
+                   help="longest wait for subscribers, and for publishers of recorded / lockstep topics")
+    g = p.add_argument_group("recording")
+    g.add_argument("--record", type=Path, default=None, metavar="OUT_BAG",
+                   help="record --record-topics into this new rosbag2 MCAP bag while playing")
+    g.add_argument("--record-topics", nargs="+", default=[], metavar="TOPIC", help="topics to record")
+    g.add_argument("--record-log-time", choices=["receive", "header"], default="receive",
+                   help="log time of recorded messages: reception time (default, as rosbag2) or header stamp")
+    g.add_argument("--record-idle", type=float, default=1.0, metavar="SECONDS",
+                   help="after the playback, keep recording until the recorded topics are quiet this long")
+    g.add_argument("--overwrite", action="store_true", help="replace an existing OUT_BAG")
+    g = p.add_argument_group("output")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+    g.add_argument("--summary-json", type=Path, default=None, metavar="FILE",
+                   help="also write the summary as JSON here")
+    g.add_argument("--no-shm-profile", action="store_true",
+                   help="do not set FASTRTPS_DEFAULT_PROFILES_FILE to config/fastdds_shm.xml")
+    p.set_defaults(func=run)
+    return p
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``replay`` to the sub-commands of ``stmot`` (``subparsers`` = ``parser.add_subparsers()``)."""
+    p = subparsers.add_parser("replay", help="play a rosbag2 MCAP bag over ROS 2 (optionally record topics)",
+                              description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
+    return configure_parser(p)
+
+
+def options_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`PlayOptions` of parsed arguments."""
+    from stmot_ros.replay.bag import parse_remaps
+    from stmot_ros.replay.player import PlayOptions
+
+    progress = args.progress if args.progress is not None else (not args.quiet and sys.stderr.isatty())
+    return PlayOptions(
+        rate=args.rate, topics=tuple(args.topics), remap=parse_remaps(args.remap), loop=args.loop,
+        max_loops=args.max_loops, start_offset=args.start_offset, clock_hz=args.clock,
+        wait_for_subscribers=args.wait_for_subscribers, wait_topics=tuple(args.wait_topics),
+        wait_timeout=args.wait_timeout, window=args.window, ack_timeout=args.ack_timeout,
+        lockstep=args.lockstep, lockstep_topic=args.lockstep_topic, lockstep_output=args.lockstep_output,
+        lockstep_output_type=args.lockstep_output_type, lockstep_timeout=args.lockstep_timeout,
+        record=args.record, record_topics=tuple(args.record_topics), record_log_time=args.record_log_time,
+        record_idle=args.record_idle, overwrite=args.overwrite, progress=bool(progress) and not args.quiet,
+        skip_unknown_types=args.skip_unknown_types, shm_profile=not args.no_shm_profile)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``stmot replay`` with parsed arguments; returns the exit code (see the module doc)."""
+    from stmot_ros.replay.fastdds import use_shm_profile
+    from stmot_ros.replay.player import play
+
+    options = options_from_args(args)  # bad options fail before ROS starts
+    if options.shm_profile:
+        use_shm_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
+    stop = threading.Event()
+    received: list[int] = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        if stop.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        received.append(signum)
+        stop.set()
+
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.signal(s, on_signal) for s in EXIT_SIGNAL} if in_main else {}
+    try:
+        report = play(args.bag, options, stop=stop)
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if not args.quiet:
+        print(report.summary(), flush=True)
+    if args.summary_json is not None:
+        args.summary_json.parent.mkdir(parents=True, exist_ok=True)
+        args.summary_json.write_text(json.dumps(report.to_json(), indent=2) + "\n", encoding="utf-8")
+    if received:
+        print(f"stmot replay: stopped by {signal.Signals(received[0]).name}", file=sys.stderr, flush=True)
+        return EXIT_SIGNAL[received[0]]
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m stmot_ros.replay.cli``: the same as ``stmot replay`` (errors: message on stderr, exit 2)."""
+    parser = configure_parser(argparse.ArgumentParser(prog="stmot replay", description=__doc__.split("\n\n")[0]))
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except StmotError as exc:
+        print(f"stmot replay: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("stmot replay: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

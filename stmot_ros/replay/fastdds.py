@@ -1,0 +1,50 @@
+"""The Fast DDS XML profile that the player (and the node start-up script) use by default.
+
+Fast DDS moves a message between processes on one machine through shared memory (SHM). With the default SHM
+segment of 512 KB, a message larger than the segment (any camera image above 512 KB, e.g. 640x480 bgr8 = 900 KB)
+stalls while the segment drains: ~14 ms publish-to-receive for 640x480 and ~44 ms for 1920x1080 bgr8 on the
+project machine. ``config/fastdds_shm.xml`` sets a default participant profile with a 64 MB SHM segment, which
+brings these to ~3 ms and ~14 ms (figures in the replay report, ``python -m stmot_ros.replay.bench``).
+
+It is used only when the user has not chosen a profile file: :func:`use_shm_profile` sets
+``FASTRTPS_DEFAULT_PROFILES_FILE`` when neither it nor ``FASTDDS_DEFAULT_PROFILES_FILE`` is set. Fast DDS reads
+the variable when the process creates its first DDS participant (``rclpy.init``), so call it before that.
+The profile keeps the UDPv4 transport (discovery and other hosts) and works with every
+``ROS_AUTOMATIC_DISCOVERY_RANGE``: with ``LOCALHOST`` rmw_fastrtps adds its own localhost transports beside the
+profile's, and the profile's larger segment still carries the data (measured, see the report).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import MutableMapping
+from pathlib import Path
+
+from stmot_ros.replay.errors import ReplayError
+
+PROFILE_NAME = "fastdds_shm.xml"
+ENV_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def shm_profile_path() -> Path:
+    """``config/fastdds_shm.xml`` of the source tree, else the installed ``share/stmot_ros/config`` copy."""
+    here = Path(__file__).resolve()
+    candidates = [here.parents[2] / "config" / PROFILE_NAME,
+                  Path(sys.prefix) / "share" / "stmot_ros" / "config" / PROFILE_NAME]
+    for cand in candidates:
+        if cand.is_file():
+            return cand
+    raise ReplayError(f"Fast DDS profile {PROFILE_NAME} not found (looked in {', '.join(map(str, candidates))})")
+
+
+def use_shm_profile(env: MutableMapping[str, str] | None = None) -> Path | None:
+    """Point ``FASTRTPS_DEFAULT_PROFILES_FILE`` at the SHM profile unless a profile file is already chosen.
+
+    Returns the profile set, or None when the environment already names one (it is then left alone).
+    """
+    env = os.environ if env is None else env
+    if any(env.get(k) for k in ENV_VARS):
+        return None
+    path = shm_profile_path()
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path)
+    return path

@@ -1,0 +1,588 @@
+"""``play``: what ``ros2 bag play`` (and, with ``record``, ``ros2 bag record``) does, for rosbag2 MCAP bags.
+
+    report = play(Path("bags/TUD-Campus"), PlayOptions(rate=0, wait_for_subscribers=1))
+    print(report.summary())
+
+Every topic of the bag (or ``topics``) is published with its recorded type and QoS (see
+:mod:`stmot_ros.replay.qos`; ``/tf_static`` transient local), under its ``remap`` name. The serialized CDR bytes
+of the bag are published as they are (``Publisher.publish(bytes)``, rclpy's raw publish): nothing is
+deserialized.
+
+**Timing.** Messages go out in log-time order. With ``rate > 0`` the gaps between log times are kept, divided
+by ``rate``. With ``rate == 0`` they go out as fast as the subscribers take them: every publisher is made
+reliable (with a history of at least ``window``), and after every ``window`` messages on a topic the player
+waits until all matched subscriptions acknowledged them (``wait_for_all_acked``), so no more than ``window``
+messages per topic are ever in flight. An acknowledged message sits in the subscriber's DDS queue: it is lost
+only if the subscriber's own history (keep last N) overflows before its callback takes it, i.e. a subscriber
+with depth >= 2 * window that keeps up with its input loses nothing. A slower pipeline should use lockstep.
+
+**Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
+``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
+bag has). Before the first message of a frame goes out, the player waits until a message with the header
+stamp of each earlier frame has arrived on ``lockstep_output`` (default ``/tracks``), at most
+``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
+reliable as for ``rate == 0``. Messages without a header, or with a stamp of no frame, go out in order
+without waiting. With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
+
+**Clock.** With ``clock_hz``, ``/clock`` (rosgraph_msgs/Clock, best effort, keep last 1 as ``ros2 bag play``)
+carries the playback time (the bag's log time): at ``clock_hz`` while waiting for the next message when
+``rate > 0``, and before each message with a new log time when ``rate == 0``.
+
+**Matching.** With ``wait_for_subscribers=N`` the player waits, before publishing anything, until every played
+topic (or those of ``wait_topics``, published names) has N matched subscriptions, at most ``wait_timeout`` s
+(then an error naming the topic). It never sleeps a fixed time.
+
+**Recording.** With ``record``, a :class:`~stmot_ros.replay.recorder.Recorder` on the same node records
+``record_topics`` from before the first message until ``record_idle`` s after the last one (or the end of the
+lockstep), and always closes the bag, also when the playback is stopped (``stop`` event, SIGINT in the CLI)
+or fails.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from stmot_ros.replay.bag import PlayedTopic, open_reader, played_topics
+from stmot_ros.replay.errors import ReplayError
+from stmot_ros.replay.msgtypes import Stamp, has_header, header_stamp, message_class
+from stmot_ros.replay.qos import lossless, subscription_qos
+from stmot_ros.replay.recorder import Recorder, check_target
+from stmot_ros.replay.session import RosSession
+
+LOCKSTEP_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed")
+POLL = 0.02  # seconds: granularity of the waits that also watch the stop event
+SLOW_ACK = 1.0  # seconds: an acknowledgement wait longer than this is reported once
+
+
+@dataclass(frozen=True)
+class PlayOptions:
+    """How to play a bag; every field is documented in :mod:`stmot_ros.replay.player` and ``stmot replay -h``.
+
+    Times are seconds; ``rate`` is a factor of the recorded speed (0 = as fast as the subscribers take it).
+    """
+
+    rate: float = 1.0
+    topics: tuple[str, ...] = ()
+    remap: Mapping[str, str] = field(default_factory=dict)
+    loop: bool = False
+    max_loops: int | None = None        # with loop: passes before stopping (None: until stopped)
+    start_offset: float = 0.0
+    clock_hz: float | None = None
+    wait_for_subscribers: int = 0
+    wait_topics: tuple[str, ...] = ()   # published names; empty: every played topic
+    wait_timeout: float = 30.0
+    window: int = 4                     # rate 0 / lockstep: unacknowledged messages per topic
+    ack_timeout: float = 30.0
+    lockstep: bool = False
+    lockstep_topic: str | None = None
+    lockstep_output: str = "/tracks"
+    lockstep_output_type: str | None = None  # default: the type its publishers announce
+    lockstep_timeout: float = 10.0
+    record: Path | None = None
+    record_topics: tuple[str, ...] = ()
+    record_log_time: Literal["receive", "header"] = "receive"
+    record_idle: float = 1.0
+    record_depth: int = 100
+    overwrite: bool = False
+    progress: bool = False
+    skip_unknown_types: bool = False   # leave out topics whose type is not installed (warning) instead of failing
+    shm_profile: bool = True
+    node_name: str = "stmot_replay"
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.rate >= 0 and math.isfinite(self.rate), f"rate {self.rate} must be >= 0"),
+            (self.start_offset >= 0, f"start offset {self.start_offset} s must be >= 0"),
+            (self.clock_hz is None or self.clock_hz > 0, f"clock rate {self.clock_hz} Hz must be > 0"),
+            (self.wait_for_subscribers >= 0, f"wait for {self.wait_for_subscribers} subscribers: must be >= 0"),
+            (self.window >= 1, f"in-flight window {self.window} must be >= 1"),
+            (min(self.wait_timeout, self.ack_timeout, self.lockstep_timeout) > 0, "timeouts must be > 0"),
+            (self.record_idle >= 0, f"record idle time {self.record_idle} s must be >= 0"),
+            (self.max_loops is None or self.max_loops >= 1, f"max loops {self.max_loops} must be >= 1"),
+            (self.record is None or bool(self.record_topics), "record: no topics to record (--record-topics)"),
+            (self.record is not None or not self.record_topics, "--record-topics needs --record OUT_BAG"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise ReplayError(msg)
+
+    @property
+    def lossless(self) -> bool:
+        """Reliable publishers with an acknowledged in-flight window (``rate == 0`` or lockstep)."""
+        return self.rate == 0 or self.lockstep
+
+
+@dataclass
+class PlayReport:
+    """What a playback did. ``published`` is keyed by the published (remapped) topic name."""
+
+    bag: Path
+    published: dict[str, int]
+    types: dict[str, str]
+    recorded: dict[str, int] = field(default_factory=dict)
+    record_path: Path | None = None
+    wall_s: float = 0.0
+    bag_s: float = 0.0
+    loops: int = 0
+    frames: int = 0
+    clock_published: int = 0
+    interrupted: bool = False
+    skipped: dict[str, str] = field(default_factory=dict)   # topic -> why it was not played
+
+    @property
+    def rtf(self) -> float:
+        """Real-time factor: bag time played per wall-clock second."""
+        return self.bag_s / self.wall_s if self.wall_s > 0 else 0.0
+
+    def summary(self) -> str:
+        """A plain-text table of the playback: per topic, and totals."""
+        topics = list(self.published) + [t for t in self.recorded if t not in self.published]
+        w = max([len(t) for t in topics] + [5])
+        lines = [f"{'topic':<{w}}  {'type':<36} {'published':>9} {'recorded':>9}"]
+        for t in topics:
+            rec = str(self.recorded[t]) if t in self.recorded else "-"
+            lines.append(f"{t:<{w}}  {self.types.get(t, '?'):<36} {self.published.get(t, 0):>9} {rec:>9}")
+        state = "interrupted" if self.interrupted else "done"
+        lines.append(f"{state}: {sum(self.published.values())} messages in {self.wall_s:.2f} s wall, "
+                     f"{self.bag_s:.2f} s of bag time, real-time factor {self.rtf:.2f}, {self.loops} pass(es)"
+                     + (f", {self.frames} lockstep frames" if self.frames else "")
+                     + (f", {self.clock_published} /clock messages" if self.clock_published else ""))
+        for t, why in self.skipped.items():
+            lines.append(f"skipped {t}: {why}")
+        if self.record_path is not None:
+            lines.append(f"recorded {sum(self.recorded.values())} messages into {self.record_path}")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"bag": str(self.bag), "published": dict(self.published), "types": dict(self.types),
+                "recorded": dict(self.recorded), "record_path": str(self.record_path) if self.record_path else None,
+                "wall_s": self.wall_s, "bag_s": self.bag_s, "rtf": self.rtf, "loops": self.loops,
+                "frames": self.frames, "clock_published": self.clock_published, "interrupted": self.interrupted,
+                "skipped": dict(self.skipped)}
+
+
+class _Lockstep:
+    """Frames of the lockstep topic, and the output stamps seen so far (filled by the spin thread)."""
+
+    def __init__(self, topic: PlayedTopic, output: str, frames: dict[Stamp, int]) -> None:
+        self.topic = topic
+        self.output = output
+        self.frames = frames                  # stamp -> frame index (order in the bag)
+        self.cond = threading.Condition()
+        self.seen: set[Stamp] = set()
+        self.pending: dict[Stamp, int] = {}   # started frames whose output has not been waited for
+        self.highest = -1                     # highest frame index started
+        self.subscription: Any = None
+
+    def on_output(self, raw: bytes) -> None:
+        stamp = header_stamp(raw)
+        with self.cond:
+            self.seen.add(stamp)
+            self.cond.notify_all()
+
+    def reset(self) -> None:
+        with self.cond:
+            self.seen.clear()
+        self.pending.clear()
+        self.highest = -1
+
+
+class _Player:
+    def __init__(self, bag: Path, options: PlayOptions, node: Node | None, stop: threading.Event | None) -> None:
+        self.bag = Path(bag)
+        self.opt = options
+        self.stop = stop if stop is not None else threading.Event()
+        self.reader = open_reader(self.bag)
+        try:
+            self._prepare()
+        except BaseException:
+            self.reader.close()
+            raise
+        self.session = RosSession(node, name=options.node_name, shm_profile=options.shm_profile)
+        self.pubs: dict[str, Any] = {}
+        self.inflight: dict[str, int] = {}
+        self.clock_pub: Any = None
+        self.clock_cls: Any = None
+        self.warned_slow_ack = False
+        self.t0: float | None = None
+        self.report = PlayReport(self.bag, {t.out: 0 for t in self.topics}, {t.out: t.msgtype for t in self.topics},
+                                 skipped=dict(self.skipped))
+
+    # -- preparation -------------------------------------------------------------------------------------
+    def _prepare(self) -> None:
+        self.skipped: dict[str, str] = {}
+        self.topics = played_topics(self.reader, self.bag, self.opt.topics, self.opt.remap,
+                                    skip_unknown_types=self.opt.skip_unknown_types, skipped=self.skipped)
+        for name, why in self.skipped.items():
+            print(f"stmot replay: warning: skipping topic {name}: {why}", file=sys.stderr, flush=True)
+        self.by_conn = {c.id: t for t in self.topics for c in t.connections}
+        meta = self.reader
+        self.start_ns = meta.start_time + int(round(self.opt.start_offset * 1e9))
+        if self.start_ns >= meta.end_time and meta.message_count:
+            raise ReplayError(f"bag {self.bag}: start offset {self.opt.start_offset} s is past its end "
+                              f"(duration {meta.duration / 1e9:.3f} s)")
+        self.total = self._count_in_range()
+        self.lock: _Lockstep | None = self._lockstep_frames() if self.opt.lockstep else None
+        if self.opt.record is not None:
+            check_target(Path(self.opt.record), self.opt.overwrite)
+
+    def _count_in_range(self) -> int:
+        if self.opt.start_offset == 0:
+            return sum(t.count for t in self.topics)
+        conns = [c for t in self.topics for c in t.connections]
+        return sum(1 for _ in self.reader.messages(connections=conns, start=self.start_ns))
+
+    def _lockstep_frames(self) -> _Lockstep:
+        names = {t.name: t for t in self.topics}
+        if self.opt.lockstep_topic is not None:
+            name = self.opt.lockstep_topic
+            if name not in names:
+                raise ReplayError(f"bag {self.bag}: lockstep topic {name} is not a played topic "
+                                  f"(played: {', '.join(names)})")
+        else:
+            name = next((n for n in LOCKSTEP_TOPICS if n in names), None)
+            if name is None:
+                raise ReplayError(f"bag {self.bag}: no lockstep topic: it has neither of {', '.join(LOCKSTEP_TOPICS)}"
+                                  f" among the played topics; choose one with --lockstep-topic")
+        topic = names[name]
+        if not topic.header:
+            raise ReplayError(f"bag {self.bag}, lockstep topic {name}: type {topic.msgtype} has no std_msgs/Header")
+        frames: dict[Stamp, int] = {}
+        for _, _, raw in self.reader.messages(connections=topic.connections, start=self.start_ns):
+            frames.setdefault(header_stamp(raw), len(frames))
+        if not frames:
+            raise ReplayError(f"bag {self.bag}, lockstep topic {name}: no message to play")
+        return _Lockstep(topic, self.opt.lockstep_output, frames)
+
+    def _create_endpoints(self) -> None:
+        node = self.session.node
+        for t in self.topics:
+            qos = lossless(t.qos, self.opt.window) if self.opt.lossless else t.qos
+            try:
+                self.pubs[t.out] = node.create_publisher(t.cls, t.out, qos)
+            except Exception as exc:
+                raise ReplayError(f"bag {self.bag}, topic {t.name}: cannot create a publisher of {t.msgtype} "
+                                  f"on {t.out}: {exc}") from exc
+            self.inflight[t.out] = 0
+        if self.opt.clock_hz is not None:
+            self.clock_cls = message_class("rosgraph_msgs/msg/Clock", where="/clock")
+            self.clock_pub = node.create_publisher(
+                self.clock_cls, "/clock",
+                QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT))
+        if self.lock is not None:
+            self._subscribe_output()
+
+    def _subscribe_output(self) -> None:
+        lock, node = self.lock, self.session.node
+        deadline = time.monotonic() + self.opt.wait_timeout
+        infos = node.get_publishers_info_by_topic(lock.output)
+        while not infos and self.opt.lockstep_output_type is None and time.monotonic() < deadline \
+                and not self.stop.is_set():
+            time.sleep(POLL)
+            infos = node.get_publishers_info_by_topic(lock.output)
+        msgtype = self.opt.lockstep_output_type or (infos[0].topic_type if infos else None)
+        if msgtype is None:
+            raise ReplayError(f"lockstep: no publisher of the output topic {lock.output} appeared within "
+                              f"{self.opt.wait_timeout:.1f} s (is the node running, on ROS_DOMAIN_ID "
+                              f"{node.context.get_domain_id()}?)")
+        cls = message_class(msgtype, where=f"lockstep output topic {lock.output}")
+        if not has_header(cls):
+            raise ReplayError(f"lockstep output topic {lock.output}: type {msgtype} has no std_msgs/Header")
+        lock.subscription = node.create_subscription(
+            cls, lock.output, lock.on_output, subscription_qos([i.qos_profile for i in infos], 100), raw=True)
+        while lock.subscription.get_publisher_count() < len(infos):
+            if time.monotonic() >= deadline or self.stop.is_set():
+                raise ReplayError(f"lockstep: the subscription to {lock.output} did not match its "
+                                  f"{len(infos)} publisher(s) within {self.opt.wait_timeout:.1f} s")
+            time.sleep(POLL)
+
+    def _wait_for_subscribers(self) -> None:
+        n = self.opt.wait_for_subscribers
+        if n <= 0:
+            return
+        pubs = dict(self.pubs)
+        if self.clock_pub is not None:
+            pubs["/clock"] = self.clock_pub
+        names = list(self.opt.wait_topics) or list(self.pubs)
+        if unknown := [t for t in names if t not in pubs]:
+            raise ReplayError(f"bag {self.bag}: --wait-topics {', '.join(unknown)} is not a published topic "
+                              f"(published: {', '.join(pubs)})")
+        deadline = time.monotonic() + self.opt.wait_timeout
+        while not self.stop.is_set():
+            short = {t: c for t in names if (c := pubs[t].get_subscription_count()) < n}
+            if not short:
+                return
+            if time.monotonic() >= deadline:
+                what = ", ".join(f"{t} has {c}" for t, c in short.items())
+                raise ReplayError(f"bag {self.bag}: waited {self.opt.wait_timeout:.1f} s for {n} subscriber(s) "
+                                  f"per topic: {what} (ROS_DOMAIN_ID {self.session.node.context.get_domain_id()})")
+            self.session.check()
+            time.sleep(POLL)
+
+    # -- playback ----------------------------------------------------------------------------------------
+    def _publish_clock(self, t_ns: int) -> None:
+        msg = self.clock_cls()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
+        self.clock_pub.publish(msg)
+        self.report.clock_published += 1
+
+    def _wait_acked(self, out: str) -> None:
+        pub = self.pubs[out]
+        start = time.monotonic()
+        deadline = start + self.opt.ack_timeout
+        while not pub.wait_for_all_acked(Duration(seconds=0.1)):
+            if self.stop.is_set():
+                return
+            now = time.monotonic()
+            if now >= deadline:
+                raise ReplayError(f"topic {out}: messages not acknowledged by its {pub.get_subscription_count()} "
+                                  f"subscriber(s) within {self.opt.ack_timeout:.1f} s (bag {self.bag})")
+            if now - start > SLOW_ACK and not self.warned_slow_ack:
+                self.warned_slow_ack = True
+                print(f"stmot replay: warning: acknowledgements on {out} take over {SLOW_ACK} s: a subscriber is "
+                      f"slow, or the Fast DDS writers announce their data only every 3 s (the default heartbeat "
+                      f"period; config/fastdds_shm.xml sets 20 ms, FASTRTPS_DEFAULT_PROFILES_FILE="
+                      f"{os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', '')!r})", file=sys.stderr, flush=True)
+        self.inflight[out] = 0
+
+    def _wait_frames_before(self, index: int) -> bool:
+        """Wait for the output of every started frame before frame ``index``; False when stopped."""
+        lock = self.lock
+        for stamp, k in sorted(lock.pending.items(), key=lambda kv: kv[1]):
+            if k >= index:
+                continue
+            deadline = time.monotonic() + self.opt.lockstep_timeout
+            with lock.cond:
+                while stamp not in lock.seen:
+                    if self.stop.is_set():
+                        return False
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0:
+                        raise ReplayError(
+                            f"lockstep: no message with header stamp {stamp[0]}.{stamp[1]:09d} arrived on "
+                            f"{lock.output} within {self.opt.lockstep_timeout:.1f} s after frame {k + 1} of "
+                            f"{len(lock.frames)} ({lock.topic.name} and the messages sharing its stamp) was "
+                            f"published (bag {self.bag})")
+                    lock.cond.wait(min(POLL * 5, remaining))
+            self.session.check()
+            del lock.pending[stamp]
+            self.report.frames += 1
+        return True
+
+    def _lockstep_gate(self, t: PlayedTopic, raw: bytes) -> bool | None:
+        """Before publishing ``raw``: start its frame (waiting for earlier ones). None: stopped."""
+        if not t.header:
+            return False
+        stamp = header_stamp(raw)
+        k = self.lock.frames.get(stamp)
+        if k is None:
+            return False
+        waited = False
+        if k > self.lock.highest:
+            if self.lock.pending:
+                if not self._wait_frames_before(k):
+                    return None
+                waited = True
+            self.lock.highest = k
+        self.lock.pending.setdefault(stamp, k)
+        return waited
+
+    def _tick_clock(self, anchor: list[float], now: float) -> float:
+        """Publish /clock if a tick is due (``rate > 0``); returns the monotonic time of the next tick."""
+        due = anchor[2] + 1.0 / self.opt.clock_hz
+        if now >= due:
+            self._publish_clock(anchor[1] + (now - anchor[0]) * self.opt.rate * 1e9)
+            anchor[2] = now
+            due = now + 1.0 / self.opt.clock_hz
+        return due
+
+    def _sleep_until(self, target: float, anchor: list[float]) -> None:
+        """Sleep until the monotonic time ``target``, ticking /clock at ``clock_hz`` meanwhile."""
+        while not self.stop.is_set():
+            now = time.monotonic()
+            if now >= target:
+                return
+            step = target - now
+            if self.opt.clock_hz is not None:
+                step = min(step, self._tick_clock(anchor, now) - now)
+            self.stop.wait(max(step, 0.0))
+
+    def _one_pass(self, bar: Any) -> bool:
+        """Play the selected range once; False when stopped."""
+        self._span = [None, None]  # first and last log time published in this pass
+        try:
+            return self._play_range(bar)
+        finally:
+            first, last = self._span
+            if first is not None and last is not None:
+                self.report.bag_s += (last - first) / 1e9
+
+    def _play_range(self, bar: Any) -> bool:
+        opt, rate = self.opt, self.opt.rate
+        conns = [c for t in self.topics for c in t.connections]
+        anchor: list[float] = []            # [wall monotonic, bag ns, last clock tick]
+        span = self._span
+        last_clock_ns = -1
+        last_bar = 0.0
+        for conn, t_ns, raw in self.reader.messages(connections=conns, start=self.start_ns):
+            if self.stop.is_set():
+                return False
+            topic = self.by_conn[conn.id]
+            if not isinstance(raw, bytes):
+                raw = bytes(raw)
+            if span[0] is None:
+                span[0] = t_ns
+            if rate > 0:
+                if not anchor:
+                    anchor = [time.monotonic(), float(t_ns), -math.inf]
+                    if opt.clock_hz is not None:
+                        self._publish_clock(t_ns)
+                        anchor[2] = anchor[0]
+                self._sleep_until(anchor[0] + (t_ns - anchor[1]) / rate / 1e9, anchor)
+                if self.stop.is_set():
+                    return False
+            if self.lock is not None:
+                waited = self._lockstep_gate(topic, raw)
+                if waited is None:
+                    return False
+                if waited and rate > 0:  # the wait pauses the playback clock
+                    anchor[0], anchor[1] = time.monotonic(), float(t_ns)
+            if rate == 0 and opt.clock_hz is not None and t_ns > last_clock_ns:
+                self._publish_clock(t_ns)
+                last_clock_ns = t_ns
+            if rate > 0 and opt.clock_hz is not None:  # also when behind schedule (no sleep in between)
+                self._tick_clock(anchor, time.monotonic())
+            self.pubs[topic.out].publish(raw)
+            self.report.published[topic.out] += 1
+            span[1] = t_ns
+            if opt.lossless:
+                self.inflight[topic.out] += 1
+                if self.inflight[topic.out] >= opt.window:
+                    self._wait_acked(topic.out)
+            self.session.check()
+            if bar is not None:
+                bar.update()
+                now = time.monotonic()
+                if now - last_bar > 0.25:
+                    played = self.report.bag_s + (t_ns - span[0]) / 1e9
+                    bar.set_postfix_str(f"rtf {played / max(now - self.t0, 1e-9):.2f}", refresh=False)
+                    last_bar = now
+        # the end of a pass: everything delivered, the last frames confirmed
+        if opt.lossless:
+            for out in self.pubs:
+                self._wait_acked(out)
+        if self.lock is not None:
+            if not self._wait_frames_before(len(self.lock.frames) + 1):
+                return False
+            self.lock.reset()
+        return True
+
+    def _drain(self) -> None:
+        """Let reliable messages reach their subscribers before the publishers go away."""
+        deadline = time.monotonic() + min(self.opt.ack_timeout, 10.0)
+        for out, pub in self.pubs.items():
+            if self.pubs[out].qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+                continue
+            while not pub.wait_for_all_acked(Duration(seconds=0.1)):
+                if self.stop.is_set() or time.monotonic() >= deadline:
+                    break
+
+    def _destroy_endpoints(self) -> None:
+        """Remove what the player created on the node (it may be the caller's, which lives on)."""
+        node = self.session.node
+        if node is None:
+            return
+        for pub in [*self.pubs.values(), self.clock_pub]:
+            if pub is not None:
+                node.destroy_publisher(pub)
+        self.pubs, self.clock_pub = {}, None
+        if self.lock is not None and self.lock.subscription is not None:
+            node.destroy_subscription(self.lock.subscription)
+            self.lock.subscription = None
+
+    def run(self) -> PlayReport:
+        self.recorder: Recorder | None = None
+        self.bar: Any = None
+        try:
+            with self.session:
+                try:
+                    self._run()
+                finally:  # while the node still exists
+                    self._finish()
+        except KeyboardInterrupt:
+            self.report.interrupted = True
+            raise
+        finally:
+            self.reader.close()
+        return self.report
+
+    def _run(self) -> None:
+        opt = self.opt
+        self._create_endpoints()
+        if opt.record is not None:
+            self.recorder = Recorder(opt.record, opt.record_topics, self.session.node, overwrite=opt.overwrite,
+                                     log_time=opt.record_log_time, depth=opt.record_depth,
+                                     discovery_timeout=opt.wait_timeout)
+            self.recorder.open()
+        self._wait_for_subscribers()
+        if opt.progress:
+            from tqdm import tqdm
+            self.bar = tqdm(total=None if opt.loop else self.total, unit="msg", desc=self.bag.name,
+                            dynamic_ncols=True, leave=False)
+        self.t0 = time.monotonic()
+        completed = True
+        while not self.stop.is_set():
+            completed = self._one_pass(self.bar)
+            if completed:
+                self.report.loops += 1
+            if not completed or not opt.loop or (opt.max_loops and self.report.loops >= opt.max_loops):
+                break
+        self.report.interrupted = self.stop.is_set() or not completed
+        self.report.wall_s = time.monotonic() - self.t0
+        if not self.report.interrupted:
+            self._drain()
+            if self.recorder is not None:
+                self.recorder.wait_idle(opt.record_idle, timeout=max(opt.record_idle * 10, 10.0), stop=self.stop)
+
+    def _finish(self) -> None:
+        """Close the progress bar and the recording, and remove the player's endpoints (also after errors)."""
+        if self.t0 is not None and not self.report.wall_s:
+            self.report.wall_s = time.monotonic() - self.t0
+        if self.bar is not None:
+            self.bar.close()
+        try:
+            if self.recorder is not None:
+                self.recorder.interrupted = self.report.interrupted or self.stop.is_set()
+                rec = self.recorder.close()
+                if rec is not None:
+                    self.report.recorded = dict(rec.counts)
+                    self.report.record_path = rec.path
+                    for topic, msgtype in rec.types.items():
+                        self.report.types.setdefault(topic, msgtype)
+        finally:
+            self._destroy_endpoints()
+
+
+def play(bag: Path, options: PlayOptions | None = None, node: Node | None = None, *,
+         stop: threading.Event | None = None) -> PlayReport:
+    """Play ``bag`` with ``options`` (see the module doc) and return what was published and recorded.
+
+    ``node``: publish from this node (spun in a thread of the player's unless an executor already spins it);
+    None: a ROS context and node of the player's own (the Fast DDS SHM profile is put into the environment
+    first unless ``options.shm_profile`` is False or a profile is already chosen). ``stop``: set it (e.g. from
+    a signal handler) to end the playback early; the report then says ``interrupted`` and a recording is still
+    closed into a valid bag. Raises :class:`ReplayError` for a missing bag or topic, an unknown type, a timeout
+    while waiting for subscribers, acknowledgements or lockstep output.
+    """
+    return _Player(bag, options or PlayOptions(), node, stop).run()

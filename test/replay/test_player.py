@@ -1,0 +1,213 @@
+"""``stmot replay`` over real DDS: each test runs the player and helper nodes as processes of their own on a
+ROS domain of its own (localhost only), with bounded waits and no fixed sleeps."""
+from __future__ import annotations
+
+import hashlib
+import json
+import signal
+import statistics
+from pathlib import Path
+
+import pytest
+
+from test.replay.bags import DETS, IMAGE, T0, TF_STATIC, BagInfo, TF_STAND_IN
+from test.replay.helpers import counter_args, node, replay
+from stmot_ros.replay import PlayOptions, play
+from test.ros_env import DomainClaim, rclpy_context, ros_domain  # noqa: F401
+
+IMG_T, DET_T = "sensor_msgs/msg/Image", "vision_msgs/msg/Detection2DArray"
+
+
+def sha(b: bytes) -> str:
+    return hashlib.sha256(b).hexdigest()
+
+
+def same_bytes(received: list[str], sent: list[bytes]) -> bool:
+    """Whether the received payloads (SHA-256) are the sent ones, in order. Between processes, Fast DDS pads a
+    serialized payload with zeros to a multiple of 4 bytes (the CDR alignment of RTPS payloads), so a message
+    of 467 bytes arrives as 468: the bytes sent, then the padding."""
+    return len(received) == len(sent) and all(
+        r in (sha(p), sha(p + bytes(-len(p) % 4))) for r, p in zip(received, sent))
+
+
+def test_rate0_delivers_every_message_in_order_with_identical_bytes(bag30: BagInfo, domain: DomainClaim,
+                                                                    tmp_path: Path) -> None:
+    env = domain.env()
+    # the image topic was recorded best effort: at --rate 0 it is played reliable, so a reliable subscriber
+    # matches it and nothing is lost
+    topics = {IMAGE: IMG_T, DETS: DET_T, TF_STATIC: f"{TF_STAND_IN}:transient_local"}
+    expect = {IMAGE: 30, DETS: 30, TF_STATIC: 1}
+    sub = node("counter", counter_args(topics, expect), env)
+    try:
+        summary = tmp_path / "summary.json"
+        player = replay([str(bag30.path), "--rate", "0", "--wait-for-subscribers", "1",
+                         "--summary-json", str(summary)], env)
+        assert player.finish() == 0, player.stderr
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        sub.stop()
+    got = sub.json_line()
+    for topic, payloads in bag30.payloads.items():
+        assert same_bytes(got[topic]["sha"], payloads), f"{topic}: payloads differ or out of order"
+    report = json.loads(summary.read_text())
+    assert report["published"] == {IMAGE: 30, DETS: 30, TF_STATIC: 1}
+    assert report["interrupted"] is False and report["loops"] == 1
+    assert "XMLPARSER" not in player.stderr + "\n".join(player.lines)  # the SHM profile loaded cleanly
+
+
+def test_rate1_keeps_the_recorded_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
+    env = domain.env()
+    sub = node("counter", counter_args({IMAGE: f"{IMG_T}:best_effort", DETS: DET_T}, {IMAGE: 30, DETS: 30}), env)
+    try:
+        player = replay([str(bag30.path), "--rate", "1", "--wait-for-subscribers", "1", "--topics", IMAGE, DETS],
+                        env)
+        assert player.finish() == 0, player.stderr
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        sub.stop()
+    got = sub.json_line()
+    assert len(got[DETS]["t"]) == 30  # reliable: all of them
+    t = got[DETS]["t"]
+    gaps = [b - a for a, b in zip(t, t[1:])]
+    period = 1 / bag30.hz
+    assert statistics.median(gaps) == pytest.approx(period, abs=0.008), gaps  # 40 ms recorded
+    span = t[-1] - t[0]
+    assert 0.8 * 29 * period < span < 3 * 29 * period  # loose: the machine is small and noisy
+    assert [tuple(s) for s in got[DETS]["stamp"]] == bag30.stamps  # in order
+
+
+def test_rate_2_halves_the_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
+    env = domain.env()
+    sub = node("counter", counter_args({DETS: DET_T}, {DETS: 30}), env)
+    try:
+        player = replay([str(bag30.path), "--rate", "2", "--wait-for-subscribers", "1", "--wait-topics", DETS,
+                         "--progress"], env)
+        assert player.finish() == 0, player.stderr
+        assert "rtf 2.0" in player.stderr  # the progress bar shows the real-time factor
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        sub.stop()
+    t = sub.json_line()[DETS]["t"]
+    assert statistics.median(b - a for a, b in zip(t, t[1:])) == pytest.approx(0.5 / bag30.hz, abs=0.006)
+
+
+def test_remap_and_topics(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
+    env = domain.env()
+    sub = node("counter", counter_args({"/dets2": DET_T}, {"/dets2": 30}), env)
+    try:
+        summary = tmp_path / "summary.json"
+        player = replay([str(bag30.path), "--rate", "0", "--topics", DETS, "--remap", f"{DETS}:=/dets2",
+                         "--wait-for-subscribers", "1", "--summary-json", str(summary)], env)
+        assert player.finish() == 0, player.stderr
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        sub.stop()
+    assert same_bytes(sub.json_line()["/dets2"]["sha"], bag30.payloads[DETS])
+    report = json.loads(summary.read_text())
+    assert report["published"] == {"/dets2": 30}  # nothing else was published
+    assert report["types"] == {"/dets2": DET_T}
+
+
+def test_clock_carries_the_bag_time(bag30: BagInfo, domain: DomainClaim) -> None:
+    env = domain.env()
+    sub = node("counter", counter_args({"/clock": "rosgraph_msgs/msg/Clock:best_effort", DETS: DET_T},
+                                       {DETS: 30}), env)
+    try:
+        player = replay([str(bag30.path), "--rate", "1", "--clock", "50", "--wait-for-subscribers", "1",
+                         "--wait-topics", DETS, "/clock"], env)
+        assert player.finish() == 0, player.stderr
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        sub.stop()
+    clock = [s[0] * 10**9 + s[1] for s in sub.json_line()["/clock"]["stamp"]]  # Clock = one Time, at offset 4
+    assert len(clock) >= 20  # ~58 ticks at 50 Hz over 1.16 s; some may be dropped (best effort)
+    assert clock == sorted(clock)
+    assert T0 <= clock[0] and clock[-1] <= T0 + 1_300_000_000
+
+
+def test_tf_static_reaches_a_late_subscriber(bag100: BagInfo, domain: DomainClaim) -> None:
+    """/tf_static is published once, at the start; a subscriber that joins later still gets it."""
+    env = domain.env()
+    early = node("counter", counter_args({DETS: DET_T}, {DETS: 10**6}, print_each=True), env)
+    player = replay([str(bag100.path), "--rate", "1", "--loop", "--wait-for-subscribers", "1",
+                     "--wait-topics", DETS], env)
+    late = None
+    try:
+        early.wait_line(f"msg {DETS} 5")  # /tf_static went out before these
+        late = node("counter", counter_args({TF_STATIC: f"{TF_STAND_IN}:transient_local"}, {TF_STATIC: 1}), env)
+        assert late.finish() == 0, late.stderr
+        assert same_bytes(late.json_line()[TF_STATIC]["sha"], bag100.payloads[TF_STATIC])
+        player.signal(signal.SIGINT)
+        assert player.finish() == 130, player.stderr
+    finally:
+        for p in (early, player, late):
+            if p is not None:
+                p.stop()
+
+
+def test_lockstep_waits_for_each_frame_output(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
+    """The echo node keeps only the newest input (depth 1) and takes 30 ms per message: unless the player waits
+    for each frame's /tracks before the next frame, inputs are overwritten in its queue and lost."""
+    env = domain.env()
+    echo = node("echo", ["--depth", "1", "--delay", "0.03"], env)
+    try:
+        summary = tmp_path / "summary.json"
+        player = replay([str(bag30.path), "--rate", "0", "--lockstep", "--wait-for-subscribers", "1",
+                         "--wait-topics", IMAGE, DETS, "--summary-json", str(summary)], env)
+        assert player.finish() == 0, player.stderr
+        report = json.loads(summary.read_text())
+        echo.signal(signal.SIGTERM)
+        assert echo.finish() == 0, echo.stderr
+    finally:
+        echo.stop()
+    counts = echo.json_line()
+    assert counts["detections"] == 30 and counts["images"] == 30  # no message lost
+    assert [tuple(s) for s in counts["stamps"]] == bag30.stamps   # every frame, in order
+    assert report["frames"] == 30 and report["published"][DETS] == 30
+
+
+def test_lockstep_timeout_names_the_stamp_and_topics(bag30: BagInfo, domain: DomainClaim) -> None:
+    env = domain.env()
+    sub = node("counter", counter_args({DETS: DET_T}, {DETS: 10**6}), env)  # takes input, never answers
+    try:
+        player = replay([str(bag30.path), "--rate", "0", "--lockstep", "--lockstep-output", "/nobody",
+                         "--lockstep-output-type", DET_T, "--lockstep-timeout", "1", "--wait-for-subscribers", "1",
+                         "--wait-topics", DETS], env)
+        assert player.finish() == 2
+    finally:
+        sub.stop()
+    err = player.stderr
+    assert "lockstep" in err and "/nobody" in err and f"{T0 // 10**9}.000000000" in err
+    assert "frame 1 of 30" in err and IMAGE in err, err
+
+
+def test_wait_for_subscribers_times_out_naming_the_topic(bag30: BagInfo, domain: DomainClaim) -> None:
+    player = replay([str(bag30.path), "--wait-for-subscribers", "1", "--wait-topics", DETS, "--wait-timeout", "1"],
+                    domain.env())
+    assert player.finish() == 2
+    assert f"{DETS} has 0" in player.stderr and "1 subscriber" in player.stderr, player.stderr
+
+
+def test_start_offset_loop_and_clock_in_process(bag30: BagInfo, ros_domain: DomainClaim) -> None:  # noqa: F811
+    """In this process (no subscribers, so nothing to wait for): what is published, per topic and pass."""
+    r = play(bag30.path, PlayOptions(rate=0, start_offset=0.5, shm_profile=False))
+    # frames k >= 13 (k * 40 ms >= 500 ms); /tf_static is at 0 s
+    assert r.published == {IMAGE: 17, DETS: 17, TF_STATIC: 0} and r.loops == 1 and not r.interrupted
+    assert r.bag_s == pytest.approx(16 * 0.04 + 0.001)
+    r = play(bag30.path, PlayOptions(rate=0, loop=True, max_loops=2, clock_hz=10, shm_profile=False))
+    assert r.published == {IMAGE: 60, DETS: 60, TF_STATIC: 2} and r.loops == 2
+    assert r.clock_published == 2 * 60  # rate 0: one /clock per distinct log time (/tf_static shares frame 0's)
+    assert "real-time factor" in r.summary() and r.rtf > 0
+
+
+def test_play_from_the_callers_node(bag30: BagInfo, ros_domain: DomainClaim) -> None:  # noqa: F811
+    import rclpy
+
+    with rclpy_context(ros_domain.domain_id) as ctx:
+        host = rclpy.create_node("host", context=ctx)
+        r = play(bag30.path, PlayOptions(rate=0, topics=(DETS,), clock_hz=5, shm_profile=False), node=host)
+        assert r.published == {DETS: 30} and r.clock_published == 30
+        # the player removed what it created; the node lives on
+        assert {p.topic_name for p in host.publishers} == {"/parameter_events"}
+        assert host.get_name() == "host"
+        host.destroy_node()
