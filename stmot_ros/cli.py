@@ -287,6 +287,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from stmot_ros.node.node import main as node_main
         return node_main(argv[1:])
     args = build_parser().parse_args(argv)
+    from stmot_ros.runtime import single_threaded_blas
+    single_threaded_blas()
     try:
         return int(args.func(args))
     except StmotError as exc:
