@@ -124,3 +124,28 @@ def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
         last = max(h.tracks)
         assert sorted(h.track_ids(last)) == sorted(h.track_ids(sorted(h.tracks)[-5]))
         assert len(h.track_ids(last)) == 2
+
+
+def test_use_sim_time_follows_clock(tmp_path: Path) -> None:
+    """With use_sim_time the node's clock is /clock: latency (node clock - image stamp) becomes measurable for
+    stamps far from wall time (2023 here), which the wall clock would discard."""
+    from rosgraph_msgs.msg import Clock
+    from msg_adapters.diagnostics import diagnostic_values
+    with claim_domain() as claim, node_process(claim, [*BASE_ARGS, "-p", "use_sim_time:=true"],
+                                               tmp_path / "node.log"), harness(claim) as h:
+        clock_pub = h.node.create_publisher(Clock, "/clock", 10)
+        h.wait_ready()
+        for k in range(12):
+            stamp = T0 + k * PERIOD
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(stamp + PERIOD // 4, NS)
+            clock_pub.publish(msg)
+            img, boxes = scene_frame(k)
+            h.publish_frame(stamp, img, boxes)
+            h.spin_until(lambda: stamp in h.tracks, what=f"tracks of frame {k}")
+
+        def has_latency() -> bool:
+            return any(diagnostic_values(d)[2].get("latency_p50_ms", "nan") != "nan" for d in h.diagnostics)
+        h.spin_until(has_latency, what="a latency figure in /diagnostics")
+        values = diagnostic_values(h.diagnostics[-1])[2]
+        assert 0.0 <= float(values["latency_p50_ms"]) < 1000.0
