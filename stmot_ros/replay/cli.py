@@ -121,12 +121,11 @@ def options_from_args(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``stmot replay`` with parsed arguments; returns the exit code (see the module doc)."""
-    from stmot_ros.replay.fastdds import use_shm_profile
     from stmot_ros.replay.player import play
 
-    options = options_from_args(args)  # bad options fail before ROS starts
-    if options.shm_profile:
-        use_shm_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
+    # bad options fail here, a bad bag in play(), both before ROS starts; play() then points
+    # FASTRTPS_DEFAULT_PROFILES_FILE at the SHM profile (unless set, or --no-shm-profile) right before rclpy.init
+    options = options_from_args(args)
     stop = threading.Event()
     received: list[int] = []
 

@@ -15,6 +15,9 @@ waits until all matched subscriptions acknowledged them (``wait_for_all_acked``)
 messages per topic are ever in flight. An acknowledged message sits in the subscriber's DDS queue: it is lost
 only if the subscriber's own history (keep last N) overflows before its callback takes it, i.e. a subscriber
 with depth >= 2 * window that keeps up with its input loses nothing. A slower pipeline should use lockstep.
+Subscribers acknowledge when the writer announces its data (a heartbeat): the SHM profile
+(``config/fastdds_shm.xml``) sets a 20 ms heartbeat period; with Fast DDS's default of 3 s a window of small
+messages can wait that long (the player warns once when an acknowledgement takes over a second).
 
 **Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
 ``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
@@ -25,8 +28,8 @@ reliable as for ``rate == 0``. Messages without a header, or with a stamp of no 
 without waiting. With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
 
 **Clock.** With ``clock_hz``, ``/clock`` (rosgraph_msgs/Clock, best effort, keep last 1 as ``ros2 bag play``)
-carries the playback time (the bag's log time): at ``clock_hz`` while waiting for the next message when
-``rate > 0``, and before each message with a new log time when ``rate == 0``.
+carries the playback time (the bag's log time): at ``clock_hz`` when ``rate > 0`` (also when the playback
+is behind schedule), and before each message with a new log time when ``rate == 0``.
 
 **Matching.** With ``wait_for_subscribers=N`` the player waits, before publishing anything, until every played
 topic (or those of ``wait_topics``, published names) has N matched subscriptions, at most ``wait_timeout`` s

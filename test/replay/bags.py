@@ -2,11 +2,12 @@
 
 :func:`make_bag` writes ``frames`` frames at ``hz``: per frame a ``sensor_msgs/msg/Image`` on
 ``/camera/image_raw`` (small bgr8, content unique per frame) and a ``vision_msgs/msg/Detection2DArray`` on
-``/detections`` with the same header stamp, logged 1 ms after the image; plus one ``/tf_static`` message at the start.
-Its type is ``geometry_msgs/msg/TransformStamped`` by default, a stand-in for ``tf2_msgs/msg/TFMessage``, which
-the venv's ROS wheels do not provide (the player treats ``/tf_static`` by its name, whatever the type);
-``tf_type="tf2_msgs/msg/TFMessage"`` writes the real thing. Log times equal header stamps (the detections' + 1 ms). The image
-topic is recorded as a best-effort camera (keep last 5), the others reliable; ``/tf_static`` transient local.
+``/detections`` with the same header stamp, logged 1 ms after the image; plus one ``/tf_static`` message at
+the start. Its type is ``geometry_msgs/msg/TransformStamped`` by default, a stand-in for
+``tf2_msgs/msg/TFMessage``, which the venv's ROS wheels do not provide (the player treats ``/tf_static`` by its
+name, whatever the type); ``tf_type="tf2_msgs/msg/TFMessage"`` writes the real thing. Log times equal header
+stamps (the detections' + 1 ms). The image topic is recorded as a best-effort camera (keep last 5), the others
+reliable; ``/tf_static`` transient local.
 """
 from __future__ import annotations
 

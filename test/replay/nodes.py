@@ -8,7 +8,8 @@
 * ``echo [--depth N] [--delay S]``: republishes each ``/detections`` message's bytes as ``/tracks`` (same
   type, reliable). ``--depth`` is the history depth of its ``/detections`` and ``/camera/image_raw``
   subscriptions (keep last), ``--delay`` a processing time per message, so that a player that does not wait
-  for the echo overflows its queue. Prints ``ready`` once its endpoints exist, ``echo K`` per message,
+  for the echo overflows its queue. ``--sync``: answer a frame only once both its image and its detections
+  arrived (as a tracker does). Prints ``ready`` once its endpoints exist, ``echo K`` per message,
   and a JSON line of counts when it ends (SIGINT / SIGTERM / ``--count`` messages echoed).
 """
 from __future__ import annotations
@@ -93,7 +94,10 @@ def echo(args: argparse.Namespace) -> int:
                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     counts = {"detections": 0, "images": 0, "stamps": []}
 
-    def on_dets(raw: bytes) -> None:
+    images: set[tuple[int, int]] = set()
+    waiting: dict[tuple[int, int], bytes] = {}  # --sync: detections whose image has not arrived yet
+
+    def output(raw: bytes) -> None:
         if args.delay:
             time.sleep(args.delay)  # the node's processing time (what a lockstep player must wait for)
         pub.publish(raw)
@@ -101,8 +105,25 @@ def echo(args: argparse.Namespace) -> int:
         counts["stamps"].append(_stamp(raw))
         print(f"echo {counts['detections']}", flush=True)
 
+    def on_dets(raw: bytes) -> None:
+        if not args.sync:
+            output(raw)
+            return
+        stamp = tuple(_stamp(raw))
+        if stamp in images:
+            images.discard(stamp)
+            output(raw)
+        else:
+            waiting[stamp] = raw
+
     def on_image(raw: bytes) -> None:
         counts["images"] += 1
+        if args.sync:
+            stamp = tuple(_stamp(raw))
+            if stamp in waiting:
+                output(waiting.pop(stamp))
+            else:
+                images.add(stamp)
 
     node.create_subscription(Detection2DArray, "/detections", on_dets, _qos([], args.depth), raw=True)
     node.create_subscription(Image, "/camera/image_raw", on_image, _qos(["best_effort"], args.depth), raw=True)
@@ -138,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--depth", type=int, default=100)
     e.add_argument("--delay", type=float, default=0.0)
     e.add_argument("--count", type=int, default=0)
+    e.add_argument("--sync", action="store_true", help="answer a frame once its image and detections arrived")
     e.add_argument("--timeout", type=float, default=120.0)
     args = p.parse_args(argv)
     return counter(args) if args.kind == "counter" else echo(args)

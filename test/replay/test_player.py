@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from test.replay.bags import DETS, IMAGE, T0, TF_STATIC, BagInfo, TF_STAND_IN
-from test.replay.helpers import counter_args, node, replay
 from stmot_ros.replay import PlayOptions, play
+from test.replay.bags import DETS, IMAGE, T0, TF_STAND_IN, TF_STATIC, BagInfo
+from test.replay.helpers import counter_args, node, replay
 from test.ros_env import DomainClaim, rclpy_context, ros_domain  # noqa: F401
 
 IMG_T, DET_T = "sensor_msgs/msg/Image", "vision_msgs/msg/Detection2DArray"
@@ -146,10 +146,11 @@ def test_tf_static_reaches_a_late_subscriber(bag100: BagInfo, domain: DomainClai
 
 
 def test_lockstep_waits_for_each_frame_output(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
-    """The echo node keeps only the newest input (depth 1) and takes 30 ms per message: unless the player waits
-    for each frame's /tracks before the next frame, inputs are overwritten in its queue and lost."""
+    """The echo node answers a frame once it has its image and detections, keeps only the newest input per topic
+    (depth 1) and takes 30 ms per frame: unless the player waits for each frame's /tracks before the next frame,
+    inputs are overwritten in its queues and lost."""
     env = domain.env()
-    echo = node("echo", ["--depth", "1", "--delay", "0.03"], env)
+    echo = node("echo", ["--sync", "--depth", "1", "--delay", "0.03"], env)
     try:
         summary = tmp_path / "summary.json"
         player = replay([str(bag30.path), "--rate", "0", "--lockstep", "--wait-for-subscribers", "1",
