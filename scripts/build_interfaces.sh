@@ -28,9 +28,11 @@ unset _ROS_WHEELS_BOOTSTRAP_COMPLETE  # let the venv's Python set its own librar
 say() { echo "build_interfaces: $*" >&2; }
 die() { echo "build_interfaces: error: $*" >&2; exit 1; }
 
-[ $# -eq 1 ] || die "usage: bash scripts/build_interfaces.sh VENV"
+[ $# -eq 1 ] || [ $# -eq 3 ] || die "usage: bash scripts/build_interfaces.sh VENV [PACKAGE PROBE_MESSAGE]"
+pkg=${2:-vision_msgs}        # an interface package of interfaces/
+probe_msg=${3:-Detection2DArray}  # a message of it, round-tripped to prove the build works
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-src="$root/interfaces/vision_msgs"
+src="$root/interfaces/$pkg"
 [ -d "$1" ] || die "no virtual environment at '$1'"
 venv=$(cd "$1" && pwd)
 py="$venv/bin/python"
@@ -53,30 +55,29 @@ build_wheels=(
   "catkin-pkg==1.1.1"
 )
 
-stamp_file="$venv/share/vision_msgs/stmot-interfaces.sha256"
+stamp_file="$venv/share/$pkg/stmot-interfaces.sha256"
 stamp=$(cd "$src" && cat package.xml CMakeLists.txt msg/*.msg "$root/scripts/build_interfaces.sh" | sha256sum | cut -d' ' -f1)
 
 # Run the venv's interpreter as a fresh start would (the ROS wheels' bootstrapper then sets LD_LIBRARY_PATH itself,
 # also when this script is started from inside another already-bootstrapped Python process).
 vpy() { env -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$py" "$@"; }
 
-# Can VENV/bin/python import vision_msgs and (de)serialise with it? The import alone loads no C library (the type
+# Can VENV/bin/python import $pkg and (de)serialise with it? The import alone loads no C library (the type
 # support is loaded lazily), so the probe round-trips a message through rclpy. It prints "ok DIR",
-# "broken DIR: ERROR", or nothing when vision_msgs is not importable at all.
+# "broken DIR: ERROR", or nothing when $pkg is not importable at all.
 probe() {
-  vpy - 2>/dev/null <<'EOF' || true
-import os
+  vpy - "$pkg" "$probe_msg" 2>/dev/null <<'EOF' || true
+import importlib, os, sys
 try:
-    import vision_msgs
-    from vision_msgs.msg import Detection2DArray
-except ImportError:
+    package = importlib.import_module(sys.argv[1])
+    cls = getattr(importlib.import_module(sys.argv[1] + ".msg"), sys.argv[2])
+except (ImportError, AttributeError):
     raise SystemExit(0)
-where = os.path.dirname(os.path.realpath(vision_msgs.__file__))
+where = os.path.dirname(os.path.realpath(package.__file__))
 try:
     from rclpy.serialization import deserialize_message, serialize_message
-    m = Detection2DArray()
-    m.header.frame_id = "camera"
-    assert deserialize_message(serialize_message(m), Detection2DArray) == m, "round trip changed the message"
+    m = cls()
+    assert deserialize_message(serialize_message(m), cls) == m, "round trip changed the message"
 except Exception as exc:  # reported to the user
     print(f"broken {where}: {type(exc).__name__}: {exc}")
 else:
@@ -84,7 +85,7 @@ else:
 EOF
 }
 state=$(probe)
-ours=0  # 1 when the importable vision_msgs is the one this script built into VENV
+ours=0  # 1 when the importable $pkg is the one this script built into VENV
 if [ -f "$stamp_file" ] && [ -n "$state" ]; then
   where=${state#* }
   where=${where%%: *}
@@ -93,22 +94,22 @@ fi
 case "$state" in
   ok*)
     if [ "$ours" = 0 ]; then
-      say "vision_msgs is already importable from ${state#ok }: using it, not building one"
+      say "$pkg is already importable from ${state#ok }: using it, not building one"
       exit 0
     fi
     if [ "$(cat "$stamp_file")" = "$stamp" ]; then
       exit 0
     fi
-    say "interfaces/vision_msgs or this script changed since the last build: rebuilding" ;;
+    say "interfaces/$pkg or this script changed since the last build: rebuilding" ;;
   broken*)
-    [ "$ours" = 1 ] || die "vision_msgs ${state#broken } (it is not the one this script builds: fix or remove it)"
-    say "the vision_msgs built earlier is unusable (${state#broken }): rebuilding" ;;
+    [ "$ours" = 1 ] || die "$pkg ${state#broken } (it is not the one this script builds: fix or remove it)"
+    say "the $pkg built earlier is unusable (${state#broken }): rebuilding" ;;
 esac
 if [ -f "$stamp_file" ]; then
   # our own earlier build (stale or broken): remove it first so that no file of it lingers
-  rm -rf "$venv/share/vision_msgs" "$venv/include/vision_msgs" "$venv"/lib/python3*/site-packages/vision_msgs \
-    "$venv"/lib/python3*/site-packages/vision_msgs-*.egg-info "$venv"/lib/libvision_msgs__*.so \
-    "$venv/share/ament_index/resource_index/"*/vision_msgs
+  rm -rf "$venv/share/$pkg" "$venv/include/$pkg" "$venv"/lib/python3*/site-packages/$pkg \
+    "$venv"/lib/python3*/site-packages/$pkg-*.egg-info "$venv"/lib/lib${pkg}__*.so \
+    "$venv/share/ament_index/resource_index/"*/$pkg
 fi
 
 # --- prerequisites -------------------------------------------------------------------------------------------
@@ -156,7 +157,7 @@ print(f"build_interfaces: {changed} cmake files patched", file=sys.stderr)
 EOF
 
 # --- configure, build, install ---------------------------------------------------------------------------------
-build=$(mktemp -d "${TMPDIR:-/tmp}/stmot-vision_msgs-build.XXXXXX")
+build=$(mktemp -d "${TMPDIR:-/tmp}/stmot-${pkg}-build.XXXXXX")
 log="$build/build.log"
 ok=0
 cleanup() { if [ "$ok" = 1 ]; then rm -rf "$build"; fi; }
@@ -171,28 +172,27 @@ step() {  # step NAME COMMAND...: run with output in the log; on failure show it
 }
 export AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv"
 jobs=$(nproc 2>/dev/null || echo 2)
-say "building vision_msgs in $build (cmake, $jobs jobs)"
+say "building $pkg in $build (cmake, $jobs jobs)"
 step "cmake configure" cmake -S "$src" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$venv" \
   -DPython3_EXECUTABLE="$py" -DBUILD_TESTING=OFF
 step "cmake build" cmake --build "$build" -j "$jobs"
 step "cmake install" cmake --install "$build"
 
 # --- verify in a fresh interpreter, exactly as the tests and the node will import it ----------------------------
-out=$(env -u AMENT_PREFIX_PATH -u CMAKE_PREFIX_PATH -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$py" - "$venv" <<'EOF' 2>&1
-import os, sys
+out=$(env -u AMENT_PREFIX_PATH -u CMAKE_PREFIX_PATH -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$py" - "$venv" "$pkg" "$probe_msg" <<'EOF' 2>&1
+import importlib, os, sys
 from rclpy.serialization import deserialize_message, serialize_message
-import vision_msgs
-from vision_msgs.msg import Detection2D, Detection2DArray
-where = os.path.realpath(vision_msgs.__file__)
+package = importlib.import_module(sys.argv[2])
+cls = getattr(importlib.import_module(sys.argv[2] + ".msg"), sys.argv[3])
+where = os.path.realpath(package.__file__)
 if not where.startswith(os.path.realpath(sys.argv[1]) + os.sep):
-    sys.exit(f"vision_msgs was imported from {where}, not from the venv")
-m = Detection2DArray(detections=[Detection2D(id="7")])
-m.header.frame_id = "camera"
-back = deserialize_message(serialize_message(m), Detection2DArray)
+    sys.exit(f"{sys.argv[2]} was imported from {where}, not from the venv")
+m = cls()
+back = deserialize_message(serialize_message(m), cls)
 assert back == m, (back, m)
 print(where)
 EOF
-) || die "the built vision_msgs does not import or serialise: $out"
+) || die "the built $pkg does not import or serialise: $out"
 echo "$stamp" > "$stamp_file"
 ok=1
-say "vision_msgs installed in $venv (${out%/__init__.py})"
+say "$pkg installed in $venv (${out%/__init__.py})"

@@ -1,0 +1,16 @@
+# tf2_msgs (Jazzy), the TFMessage subset: built into .venv/ by scripts/build_interfaces.sh because no PyPI wheel
+# provides it; a full ROS install's ros-jazzy-tf2-msgs is used instead when present.
+cmake_minimum_required(VERSION 3.16)
+project(tf2_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TFMessage.msg"
+  DEPENDENCIES geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
