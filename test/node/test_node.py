@@ -149,3 +149,42 @@ def test_use_sim_time_follows_clock(tmp_path: Path) -> None:
         h.spin_until(has_latency, what="a latency figure in /diagnostics")
         values = diagnostic_values(h.diagnostics[-1])[2]
         assert 0.0 <= float(values["latency_p50_ms"]) < 1000.0
+
+
+def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path) -> None:
+    """camera_info + odometry on: world positions in results[0].pose, markers in the odom frame, and the
+    object beyond safe_distance (60 m away by its foot row) eliminated."""
+    from msg_adapters.camera import CameraCalibration, camera_info
+    from msg_adapters.geometry import odometry
+    from visualization_msgs.msg import MarkerArray
+    args = ["-p", "calibrate:=true", "-p", "camera_height:=1.5", "-p", "camera_pitch:=0.0",
+            "-p", "safe_distance:=50.0", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2", "-r", "image:=/image",
+            "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "camera_info:=/camera_info",
+            "-r", "odom:=/odom", "-r", "tracks/markers:=/markers"]
+    calib = CameraCalibration(320, 240, (160.0, 0.0, 160.0, 0.0, 160.0, 120.0, 0.0, 0.0, 1.0))
+    markers: list = []
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        h.node.create_subscription(MarkerArray, "/markers", markers.append,
+                                   QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        h.wait_ready()
+        from test.ros_env import wait_for_subscriptions
+        wait_for_subscriptions(h.pub_info, executor=h.executor)
+        wait_for_subscriptions(h.pub_odom, executor=h.executor)
+        for k in range(10):
+            stamp = T0 + k * PERIOD
+            h.pub_odom.publish(odometry(h.f, stamp - PERIOD // 2, "odom", "base_link", 0.0, 0.0, 0.0))
+            h.pub_odom.publish(odometry(h.f, stamp + PERIOD // 2, "odom", "base_link", 0.0, 0.0, 0.0))
+            h.pub_info.publish(camera_info(h.f, stamp, "camera", calib))
+            img, boxes = scene_frame(k)
+            h.publish_frame(stamp, img, boxes)
+            h.spin_until(lambda: stamp in h.tracks, what=f"tracks of frame {k}")
+        last = h.tracks[T0 + 9 * PERIOD]
+        assert len(last.detections) == 1, "the object 60 m away should be beyond the safe distance"
+        p = last.detections[0].results[0].pose.pose.position
+        # foot row 134 px, 14 px below the principal point: 160 * 1.5 / 14 = 17.1 m ahead; centre column
+        # 235 px, 75 px right of the principal point: 17.1 * 75 / 160 = 8.0 m to the right (negative y)
+        d = 160 * 1.5 / 14
+        assert abs(p.x - d) < 0.6 and abs(p.y + d * 75 / 160) < 0.6
+        h.spin_until(lambda: bool(markers), what="a MarkerArray")
+        assert markers[-1].markers[0].header.frame_id == "odom"
