@@ -9,6 +9,7 @@
     stmot info BAG                                    # what ros2 bag info prints
     stmot replay BAG [--rate R] [--lockstep] [--record OUT --record-topics T...]   # ros2 bag play/record
     stmot node --ros-args ...                         # the tracking node (stmot_node)
+    stmot synth -o bags/NAME [--preset clean] [--seed N] [--duration S] [...]   # synthetic driving bag
 """
 from __future__ import annotations
 
@@ -207,6 +208,61 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    try:
+        if not sep:
+            raise ValueError
+        return int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    import signal
+
+    import yaml
+    from tqdm import tqdm
+
+    from stmot_ros.synth import SynthError, generate, preset
+    changes = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SynthError(f"--set {item!r}: expected KEY=VALUE")
+        changes[key.strip()] = yaml.safe_load(value)
+    for key in ("seed", "duration", "fps"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    if args.size is not None:
+        changes["width"], changes["height"] = args.size
+    if args.no_images:
+        changes["images"] = False
+    if args.raw:
+        changes["raw"] = True
+    if args.mot_images is not None:
+        changes["mot_images"] = args.mot_images
+    name = args.output.name
+    options = preset(args.preset, name=changes.pop("name", name), **changes)
+    bar = tqdm(total=options.frames, desc=name, unit="frame", disable=args.quiet, leave=False)
+
+    def on_term(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt  # so that the outputs being written are removed, as on Ctrl-C
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        res = generate(options, args.output, overwrite=args.overwrite, on_frame=lambda _k: bar.update())
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        bar.close()
+    print(f"{'frames':>7} {'messages':>8} {'gt rows':>8} {'det rows':>8} {'s':>7} {'frames/s':>9}  outputs")
+    print(f"{res.frames:>7} {sum(res.topics.values()):>8} {res.gt_rows:>8} {res.det_rows:>8} {res.seconds:>7.2f} "
+          f"{res.fps:>9.1f}  {res.bag}  {res.mot_dir}")
+    for note in res.notes:
+        print(f"stmot synth: note: {note}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stmot", description="Online spatiotemporal multi-object tracker")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -274,6 +330,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("node", help="run the tracking node (stmot_node); pass ROS arguments after --ros-args",
                    add_help=False)
+
+    p = sub.add_parser("synth", help="generate a synthetic driving bag (and a MOTChallenge folder beside it)")
+    p.add_argument("-o", "--output", type=Path, required=True,
+                   help="bag folder to write (its name is the sequence name; NAME_mot/ is written beside it)")
+    p.add_argument("--preset", default="default", help="default (about 20 s, realistic noise), clean (no noise), "
+                   "curvy (sharper curves)")
+    p.add_argument("--seed", type=int, help="scene layout and noise seed (default 0)")
+    p.add_argument("--duration", type=float, help="seconds (default 20)")
+    p.add_argument("--fps", type=float, help="camera frame rate in Hz (default 20)")
+    p.add_argument("--size", type=_size, help="image size WIDTHxHEIGHT (default 1280x720)")
+    p.add_argument("--no-images", action="store_true", help="no rendering: no image topic, no img1/ (fast)")
+    p.add_argument("--raw", action="store_true", help="/camera/image_raw bgr8 instead of JPEG CompressedImage")
+    p.add_argument("--mot-images", dest="mot_images", action="store_true", default=None,
+                   help="write NAME_mot/img1 JPEGs (the default: stmot track and eval need them)")
+    p.add_argument("--no-mot-images", dest="mot_images", action="store_false", help="do not write NAME_mot/img1")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one generator option (YAML value; see stmot_ros/synth/options.py), may repeat")
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_synth)
 
     p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
     p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
