@@ -18,6 +18,8 @@ stmot_node:
     class_id: pedestrian
     # Place tracks in the world and apply the safe distance when camera_info and odom are available.
     calibrate: true
+    # Take the camera mount (height, pitch, offsets) from /tf_static (base_link -> the image's frame) when it is published; camera_height/camera_pitch otherwise.
+    camera_from_tf: true
     # Camera mount height above the ground (m).
     camera_height: 1.5
     # Camera pitch below the horizon (rad, positive looks down).

@@ -109,3 +109,20 @@ def transform_stamped(f: MessageFactory, stamp_ns: int, parent: str, child: str,
 def tf_message(f: MessageFactory, transforms: Sequence[Any]) -> Any:
     """A TFMessage (what ``/tf`` and ``/tf_static`` carry) of the given TransformStamped messages."""
     return f.new("tf2_msgs/msg/TFMessage", transforms=list(transforms))
+
+
+def camera_mount(msg: Any, camera_frame: str) -> tuple[str, float, float, float, float] | None:
+    """The mount of optical frame ``camera_frame`` in a TFMessage (either flavour; not modified):
+    ``(parent, x, y, z, pitch)`` — translation (m) and downward pitch (rad) of the camera in its parent frame
+    (the inverse of :func:`optical_mount_rotation`), or None when the message has no such transform."""
+    for t in msg.transforms:
+        if str(t.child_frame_id) != camera_frame:
+            continue
+        q = t.transform.rotation
+        x, y, z, w = float(q.x), float(q.y), float(q.z), float(q.w)
+        # third column of the rotation matrix: the optical z (viewing) axis in the parent frame
+        fwd = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+        pitch = math.atan2(-fwd[2], math.hypot(fwd[0], fwd[1]))
+        tr = t.transform.translation
+        return str(t.header.frame_id), float(tr.x), float(tr.y), float(tr.z), pitch
+    return None

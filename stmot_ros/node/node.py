@@ -37,7 +37,7 @@ from msg_adapters.common import header_ns
 from msg_adapters.diagnostics import diagnostic_array
 from msg_adapters.errors import AdapterError
 from msg_adapters.factory import RclpyFactory
-from msg_adapters.geometry import odometry_pose
+from msg_adapters.geometry import camera_mount, odometry_pose
 from msg_adapters.images import bgr8_image, compressed_image_to_bgr, image_to_bgr
 from msg_adapters.markers import track_markers
 from msg_adapters.vision import track_array, valid_detection_rows
@@ -71,6 +71,8 @@ class StmotNode(Node):
         self._odom_frame = "odom"
         self._calibration: Any = None
         self._camera: CameraModel | None = None
+        self._camera_frame = "camera"
+        self._mount: tuple[float, float, float, float] | None = None  # (x, y, height, pitch) from /tf_static
         self._last_frame_ns: int | None = None
         self._published_ids: set[int] = set()
         self._warned: dict[str, float] = {}
@@ -93,6 +95,12 @@ class StmotNode(Node):
         self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos)
         self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
         self.create_subscription(Odometry, "odom", self._on_odom, in_qos)
+        if s.camera_from_tf:
+            from rclpy.qos import DurabilityPolicy
+            from tf2_msgs.msg import TFMessage
+            latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(TFMessage, "/tf_static", self._on_tf_static, latched)
         out_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         self._pub_tracks = self.create_publisher(Detection2DArray, "tracks", out_qos)
         self._pub_markers = self.create_publisher(MarkerArray, "tracks/markers", out_qos)
@@ -139,15 +147,30 @@ class StmotNode(Node):
             self.stats.drop("bad_camera_info")
             self._warn("camera_info", f"camera_info rejected: {e}")
             return
+        self._camera_frame = str(msg.header.frame_id) or self._camera_frame
         if calib != self._calibration:
             self._calibration = calib
             self._camera = self._camera_model(calib)
 
+    def _on_tf_static(self, msg: Any) -> None:
+        mount = camera_mount(msg, self._camera_frame)
+        if mount is None:
+            return
+        parent, x, y, z, pitch = mount
+        if (x, y, z, pitch) != self._mount:
+            self._mount = (x, y, z, pitch)
+            self.get_logger().info(f"camera mount from /tf_static ({parent} -> {self._camera_frame}): "
+                                   f"height {z:.3f} m, pitch {pitch:.4f} rad, offset ({x:.2f}, {y:.2f}) m")
+            if self._calibration is not None:
+                self._camera = self._camera_model(self._calibration)
+
     def _camera_model(self, calib: Any) -> CameraModel | None:
         fx, _, cx, _, fy, cy, *_ = calib.k
+        s = self.settings
+        x, y, height, pitch = self._mount if (self._mount and s.camera_from_tf) else \
+            (0.0, 0.0, s.camera_height, s.camera_pitch)
         try:
-            return CameraModel(fx, fy, cx, cy, calib.width, calib.height, self.settings.camera_height,
-                               self.settings.camera_pitch)
+            return CameraModel(fx, fy, cx, cy, calib.width, calib.height, height, pitch, x, y)
         except StmotError as e:
             self._warn("camera_model", f"camera model invalid, calibration off: {e}")
             return None

@@ -28,6 +28,7 @@ class NodeSettings:
     sync_queue: int = 30
     class_id: str = "pedestrian"
     calibrate: bool = True
+    camera_from_tf: bool = True
     camera_height: float = 1.5
     camera_pitch: float = 0.0
     odom_buffer: float = 10.0
@@ -51,6 +52,8 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "class_id": FieldSpec("class_id written into results[0] of every published track."),
     "calibrate": FieldSpec("Place tracks in the world and apply the safe distance when camera_info and odom "
                            "are available."),
+    "camera_from_tf": FieldSpec("Take the camera mount (height, pitch, offsets) from /tf_static (base_link -> the "
+                                "image's frame) when it is published; camera_height/camera_pitch otherwise."),
     "camera_height": FieldSpec("Camera mount height above the ground (m).", 0.01, 100.0),
     "camera_pitch": FieldSpec("Camera pitch below the horizon (rad, positive looks down).", -1.5, 1.5),
     "odom_buffer": FieldSpec("Seconds of odometry kept for interpolating the ego pose (eq. 1).", 0.1, 600.0),
@@ -63,7 +66,7 @@ NODE_SPECS: dict[str, FieldSpec] = {
                                    0.1, 10000.0),
 }
 
-STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable"})
+STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf"})
 _NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
 _TRACKER_FIELDS = {f.name: f for f in fields(TrackerConfig)}
 

@@ -151,7 +151,8 @@ def test_use_sim_time_follows_clock(tmp_path: Path) -> None:
         assert 0.0 <= float(values["latency_p50_ms"]) < 1000.0
 
 
-def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path) -> None:
+@pytest.mark.parametrize("mount_from_tf", [False, True])
+def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path, mount_from_tf: bool) -> None:
     """camera_info + odometry on: world positions in results[0].pose, markers in the odom frame, and the
     object beyond safe_distance (60 m away by its foot row) eliminated."""
     from msg_adapters.camera import CameraCalibration, camera_info
@@ -169,6 +170,18 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path)
                                    QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         h.wait_ready()
         from test.ros_env import wait_for_subscriptions
+        height = 1.5
+        if mount_from_tf:  # the mount published as bags and vehicles do: 3 m high, level -> distances double
+            from msg_adapters.geometry import (optical_mount_rotation, quaternion_from_matrix, tf_message,
+                                               transform_stamped)
+            from rclpy.qos import DurabilityPolicy
+            from tf2_msgs.msg import TFMessage
+            height = 3.0
+            tf_pub = h.node.create_publisher(TFMessage, "/tf_static", QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            tf_pub.publish(tf_message(h.f, [transform_stamped(h.f, T0, "base_link", "camera", (0.0, 0.0, height),
+                                                              quaternion_from_matrix(optical_mount_rotation(0.0)))]))
+            wait_for_subscriptions(tf_pub, executor=h.executor)
         wait_for_subscriptions(h.pub_info, executor=h.executor)
         wait_for_subscriptions(h.pub_odom, executor=h.executor)
         for k in range(10):
@@ -184,7 +197,7 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path)
         p = last.detections[0].results[0].pose.pose.position
         # foot row 134 px, 14 px below the principal point: 160 * 1.5 / 14 = 17.1 m ahead; centre column
         # 235 px, 75 px right of the principal point: 17.1 * 75 / 160 = 8.0 m to the right (negative y)
-        d = 160 * 1.5 / 14
+        d = 160 * height / 14
         assert abs(p.x - d) < 0.6 and abs(p.y + d * 75 / 160) < 0.6
         h.spin_until(lambda: bool(markers), what="a MarkerArray")
         assert markers[-1].markers[0].header.frame_id == "odom"
