@@ -45,6 +45,7 @@ class TrackerConfig:
     min_box_height: float = 0.0
     # 2. time and space calibration
     safe_distance: float = 50.0
+    ego_motion_compensation: bool = True
     # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
     std_position: float = 0.02
     std_velocity: float = 0.004
@@ -121,6 +122,9 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
+    "ego_motion_compensation": FieldSpec(
+        "Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the "
+        "paper; needs camera model and ego pose)."),
     "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
                               1e-6, 10.0),
     "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),

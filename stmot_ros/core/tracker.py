@@ -115,6 +115,7 @@ class Tracker:
         self._ilda = IncrementalLDA(cfg.feature_dim, cfg.ilda_components, cfg.ilda_regularization)
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
+        self._prev_yaw: float | None = None
 
     # ------------------------------------------------------------------ the frame loop
     def step(self, frame: FrameInput) -> list[TrackOutput]:
@@ -124,7 +125,7 @@ class Tracker:
             dets, high = self._clean(frame.detections)
             dets, high, world = self._calibrate(dets, high, frame)
         with self._timed("predict"):
-            pred = self._predict()
+            pred = self._predict(self._ego_shift(frame))
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
@@ -166,11 +167,28 @@ class Tracker:
         return dets.select(keep), high[keep], world[keep]
 
     # ------------------------------------------------------------------ 3. predict
-    def _predict(self) -> _Predicted:
+    def _ego_shift(self, frame: FrameInput) -> float:
+        """Image shift (pixels, +u) that the vehicle's heading change since the last frame causes.
+
+        Beyond the paper: turning by dpsi (rad, left positive) moves every bearing by -dpsi, so image columns
+        move by about fx * dpsi; the Kalman prediction is shifted by it. 0 without camera model or ego pose.
+        """
+        if frame.ego_pose is None or frame.camera is None:
+            self._prev_yaw = None
+            return 0.0
+        prev, self._prev_yaw = self._prev_yaw, frame.ego_pose.yaw
+        if prev is None or not self.config.ego_motion_compensation:
+            return 0.0
+        dpsi = float(np.angle(np.exp(1j * (frame.ego_pose.yaw - prev))))
+        return frame.camera.fx * dpsi
+
+    def _predict(self, shift_u: float = 0.0) -> _Predicted:
         if not self.tracks:
             return _Predicted.empty()
         mean, cov = kf.predict(np.stack([t.mean for t in self.tracks]),
                                np.stack([t.cov for t in self.tracks]), self._kalman)
+        if shift_u:
+            mean[:, 0] += shift_u
         misses = np.empty(len(self.tracks))
         for i, t in enumerate(self.tracks):
             misses[i] = t.misses

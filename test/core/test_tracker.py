@@ -127,3 +127,25 @@ def test_reconfigure_keeps_tracks_unless_the_layout_changes() -> None:
     assert tracker.tracks and tracker.config.max_age == 40
     tracker.reconfigure(tracker.config.replace(hist_stripes=1))
     assert tracker.tracks == []
+
+
+def test_ego_motion_compensation_shifts_predictions_by_fx_dpsi() -> None:
+    """A static object seen while the vehicle turns left: its image column moves right by fx * dpsi per
+    frame; with compensation the prediction lands on it, without it the track falls behind and is lost."""
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)   # fx = 320
+    dpsi = 0.06                                                                 # 3.4 deg per frame: 19 px
+    ids = {}
+    for compensate in (True, False):
+        cfg = preset("default").replace(adaptive_confidence=False, spatial=False, ego_motion_compensation=compensate,
+                                        min_hits=1, fast_confirm_quantile=1.0, report_score_quantile=0.0)
+        tracker = Tracker(cfg)
+        seen = []
+        for k in range(12):
+            box = np.array([[100.0 + cam.fx * dpsi * k, 300.0, 20.0, 40.0]])
+            outs = tracker.step(FrameInput(Detections(box, np.array([1.0])), camera=cam,
+                                           ego_pose=EgoPose(0.1 * k, 0.0, 0.0, dpsi * k)))
+            seen.append(outs[0].track_id if outs else None)
+        ids[compensate] = seen
+    assert len(set(ids[True])) == 1, ids[True]
+    assert len(set(i for i in ids[False] if i is not None)) > 1, ids[False]
