@@ -15,6 +15,7 @@ import numpy as np
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
 from stmot_ros.mot15 import MOTSequence, write_mot_results
+from stmot_ros.sidecar import load_sidecar
 
 
 def needs_images(cfg: TrackerConfig) -> bool:
@@ -40,10 +41,15 @@ class TrackRun:
 
 def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
                    on_frame: Callable[[int], None] | None = None,
-                   images: dict[int, np.ndarray] | None = None) -> TrackRun:
-    """Track every frame of ``seq``; images are decoded on the fly unless ``images`` holds them already."""
+                   images: dict[int, np.ndarray] | None = None, calibrate: bool = True) -> TrackRun:
+    """Track every frame of ``seq``; images are decoded on the fly unless ``images`` holds them already.
+
+    With ``calibrate`` and a calibration sidecar in the folder (:mod:`stmot_ros.sidecar`), frames carry the
+    camera model and ego pose, so the tracker places detections in the world and applies the safe distance.
+    """
     tracker = Tracker(cfg)
     use_images = needs_images(cfg)
+    side = load_sidecar(seq.info.path, seq.info.frame_rate) if calibrate else None
     rows: list[tuple[float, ...]] = []
     tracker_time = 0.0
     t_start = time.perf_counter()
@@ -52,7 +58,8 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
         if use_images:
             image = images[frame] if images is not None else seq.read_image(frame)
         t0 = time.perf_counter()
-        outputs = tracker.step(FrameInput(seq.detections[frame], image))
+        camera, pose = (side.camera, side.pose(frame)) if side is not None else (None, None)
+        outputs = tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
         tracker_time += time.perf_counter() - t0
         for o in outputs:
             rows.append((frame, o.track_id, *o.box, o.score))

@@ -1,0 +1,45 @@
+"""Calibration sidecars (scene.json camera + odom.csv) make offline tracking use eqs. 1-3 and the safe distance."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from stmot_ros.cli import main
+from stmot_ros.core.config import preset
+from stmot_ros.errors import DatasetError
+from stmot_ros.mot15 import MOTSequence
+from stmot_ros.runner import track_sequence
+from stmot_ros.sidecar import load_sidecar
+
+
+@pytest.fixture(scope="module")
+def synth_seq(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("synth") / "s"
+    assert main(["synth", "-o", str(out), "--preset", "clean", "--duration", "3", "--size", "320x180", "-q"]) == 0
+    return out.parent / "s_mot"
+
+
+def test_sidecar_is_loaded_and_interpolates(synth_seq: Path) -> None:
+    side = load_sidecar(synth_seq, 20.0)
+    assert side is not None and side.camera.width == 320
+    assert side.pose(1) is not None and side.pose(10**6) is None
+
+
+def test_safe_distance_applies_offline(synth_seq: Path) -> None:
+    seq = MOTSequence.open(synth_seq)
+    cfg = preset("default").replace(spatial=False)
+    far = track_sequence(seq, cfg.replace(safe_distance=200.0))
+    near = track_sequence(seq, cfg.replace(safe_distance=10.0))
+    plain = track_sequence(seq, cfg.replace(safe_distance=10.0), calibrate=False)
+    assert len(near.rows) < len(far.rows)
+    assert len(plain.rows) == len(far.rows) or len(plain.rows) > len(near.rows)
+
+
+def test_bad_odometry_names_file_and_line(tmp_path: Path) -> None:
+    (tmp_path / "scene.json").write_text('{"camera": {"fx": 100, "fy": 100, "cx": 50, "cy": 40, "width": 100, '
+                                         '"height": 80, "mount_height": 1.5, "pitch": 0.0}}')
+    (tmp_path / "odom.csv").write_text("t,x,y,yaw\n0,0,0,0\n0.1,abc,0,0\n")
+    with pytest.raises(DatasetError, match=r"odom\.csv:3"):
+        load_sidecar(tmp_path, 10.0)
+    assert load_sidecar(tmp_path / "missing", 10.0) is None
