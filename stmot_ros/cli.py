@@ -25,7 +25,7 @@ from stmot_ros.errors import StmotError
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="YAML file of tracker settings (on top of the preset)")
-    p.add_argument("--preset", default="default", choices=["default", "paper"], help="base settings")
+    p.add_argument("--preset", default="default", choices=["default", "vehicle", "paper"], help="base settings")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one tracker setting (YAML value), may repeat")
 

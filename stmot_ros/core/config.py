@@ -4,6 +4,7 @@ Every number the frame loop uses lives here, with its unit and valid range in :d
 ROS node can declare each field once as a parameter with a description and a range. Two presets ship:
 
 * ``default`` — the settings measured best on the shared MOT15 sequences (README, "Results").
+* ``vehicle`` — tuned on the synthetic driving scene (fast image motion from ego motion, calibrated scores).
 * ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
   (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
   confidence threshold, no IoU term, no second pass, no adaptive score threshold.
@@ -238,6 +239,19 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
 
 PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
+    "vehicle": {
+        # tuned on the synthetic driving scene (stmot synth): ego motion makes image motion fast, detector
+        # scores are calibrated in [0, 1], boxes are tight; measured in the README ("A synthetic driving scene")
+        "std_position": 0.05,
+        "std_velocity": 0.02,
+        "min_hits": 2,
+        "high_score_quantile": 0.0,
+        "low_score_quantile": 0.0,
+        "fast_confirm_quantile": 1.0,
+        "report_score_quantile": 0.0,
+        "report_max_misses": 0,
+        "report_detection_box": True,
+    },
     "paper": {
         # one fixed confidence threshold, NMS, Kalman search circle, fused spatial + temporal similarity,
         # one Hungarian pass with a threshold; none of the additions of the default preset
@@ -271,7 +285,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 def preset(name: str) -> TrackerConfig:
-    """The named preset (``default`` or ``paper``)."""
+    """The named preset (``default``, ``vehicle`` or ``paper``)."""
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
     return from_mapping(PRESETS[name], source=f"preset {name}")

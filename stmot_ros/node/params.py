@@ -40,7 +40,7 @@ class NodeSettings:
 
 
 NODE_SPECS: dict[str, FieldSpec] = {
-    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default or paper (start-up "
+    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default, vehicle or paper (start-up "
                         "only)."),
     "image_transport": FieldSpec("raw: subscribe sensor_msgs/Image on 'image'; compressed: "
                                  "sensor_msgs/CompressedImage on 'image/compressed' (start-up only)."),
@@ -124,8 +124,8 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
     settings = NodeSettings(**kwargs)
     if settings.image_transport not in ("raw", "compressed"):
         raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not raw or compressed")
-    if settings.preset not in ("default", "paper"):
-        raise ConfigError(f"parameter preset: {settings.preset!r} is not default or paper")
+    if settings.preset not in ("default", "vehicle", "paper"):
+        raise ConfigError(f"parameter preset: {settings.preset!r} is not default, vehicle or paper")
     return settings
 
 

@@ -1,0 +1,39 @@
+"""The ``vehicle`` preset on generated driving scenes stays above measured floors (offline, with calibration).
+
+Ground truth is limited to the 50 m safe distance (``gt_max_distance=50``): the full tracker eliminates what lies
+beyond it by design. Floors are the measured values minus 3 points (README, "A synthetic driving scene").
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from stmot_ros.cli import main
+from stmot_ros.core.config import preset
+from stmot_ros.evaluation import evaluate
+from stmot_ros.mot15 import MOTSequence, read_mot_file
+from stmot_ros.runner import track_sequence
+
+# measured 2026-12-13, 8 s at 640x360, seed 0: (MOTA, IDF1)
+MEASURED = {"clean": (85.0, 85.6), "default": (66.6, 72.7)}
+MARGIN = 3.0
+
+
+def _scores(tmp: Path, synth_preset: str, ego: bool = True) -> dict[str, float]:
+    out = tmp / synth_preset
+    if not out.exists():
+        assert main(["synth", "-o", str(out), "--preset", synth_preset, "--duration", "8", "--size", "640x360",
+                     "--set", "gt_max_distance=50", "-q"]) == 0
+    seq = MOTSequence.open(tmp / f"{synth_preset}_mot")
+    run = track_sequence(seq, preset("vehicle").replace(ego_motion_compensation=ego))
+    gt = read_mot_file(seq.info.path / "gt" / "gt.txt", "gt", seq.info.length)
+    return evaluate({"s": (gt, seq.info.length)}, {"s": run.rows}).sequences["s"]
+
+
+@pytest.mark.parametrize("synth_preset", ["clean", "default"])
+def test_vehicle_preset_floor(tmp_path_factory: pytest.TempPathFactory, synth_preset: str) -> None:
+    scores = _scores(tmp_path_factory.getbasetemp() / "synth_tracking", synth_preset)
+    mota, idf1 = MEASURED[synth_preset]
+    assert scores["MOTA"] >= mota - MARGIN, scores
+    assert scores["IDF1"] >= idf1 - MARGIN, scores
