@@ -107,14 +107,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    root = args.mot15 or default_mot15()
-    seq = root / "TUD-Campus" if (root / "TUD-Campus").is_dir() else root
-    out = args.output
-    print(f"tracking {seq} -> {out}", flush=True)
-    ns = argparse.Namespace(paths=[seq], output=out, config=None, preset="default", set=[], quiet=False,
-                            frame_rate=30.0)
-    cmd_track(ns)
-    return cmd_eval(argparse.Namespace(gt=[seq], results=out, json=out / "metrics.json"))
+    from stmot_ros.demo import DemoOptions, run_demo
+    run_demo(DemoOptions(out=args.output, duration=args.duration, size=args.size, seed=args.seed,
+                         video=not args.no_video, mot15=args.mot15))
+    return 0
 
 
 def _convert_options(args: argparse.Namespace):
@@ -288,9 +284,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="track and score the shared TUD-Campus sequence (README's main command)")
-    p.add_argument("--mot15", type=Path, help="MOT15 folder or a sequence folder (default: shared/mot15)")
-    p.add_argument("-o", "--output", type=Path, default=Path("results/demo"), help="output folder")
+    p = sub.add_parser("demo", help="the whole pipeline on a generated driving scene (README's main command)")
+    p.add_argument("--mot15", type=Path, help="a MOT15 sequence folder instead of the synthetic scene")
+    p.add_argument("-o", "--output", type=Path, default=Path("bags/demo"), help="output folder")
+    p.add_argument("--duration", type=float, default=20.0, help="seconds of driving (synthetic scene)")
+    p.add_argument("--size", type=_size, default=(1280, 720), help="image size WIDTHxHEIGHT (synthetic scene)")
+    p.add_argument("--seed", type=int, default=0, help="scene seed")
+    p.add_argument("--no-video", action="store_true", help="skip demo.mp4")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("convert", help="MOTChallenge sequences -> rosbag2 bags (MCAP, vision_msgs)")
     p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
