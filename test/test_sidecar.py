@@ -43,3 +43,40 @@ def test_bad_odometry_names_file_and_line(tmp_path: Path) -> None:
     with pytest.raises(DatasetError, match=r"odom\.csv:3"):
         load_sidecar(tmp_path, 10.0)
     assert load_sidecar(tmp_path / "missing", 10.0) is None
+
+
+def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> None:
+    """Noise off: a pedestrian's detection is eliminated exactly when the object is beyond the safe distance
+    (outside a 2 % band around the circle, where eqs. 2-3's foot-point error can decide either way)."""
+    import json
+
+    import numpy as np
+
+    from stmot_ros.core.calibration import EgoPose, within_safe_distance, world_positions_and_distances
+    from stmot_ros.core.detection import iou_matrix
+    out = tmp_path / "s"
+    assert main(["synth", "-o", str(out), "--preset", "clean", "--duration", "6", "--size", "640x360", "-q"]) == 0
+    mot = tmp_path / "s_mot"
+    scene = json.loads((mot / "scene.json").read_text())
+    side = load_sidecar(mot, scene["fps"])
+    assert side is not None
+    det = np.loadtxt(mot / "det" / "det.txt", delimiter=",", ndmin=2)
+    checked = 0
+    for fr in scene["frames"]:
+        d = det[det[:, 0] == fr["frame"]]
+        if not len(d):
+            continue
+        ego = EgoPose(fr["t"], *fr["ego"])
+        _, dist = world_positions_and_distances(d[:, 2:6], side.camera, ego)
+        kept = within_safe_distance(dist, 50.0)
+        boxes = np.array(fr["box"]).reshape(-1, 4)
+        iou = iou_matrix(d[:, 2:6], boxes)
+        for i in range(len(d)):
+            j = int(np.argmax(iou[i]))
+            true = fr["distance"][j]
+            bottom = boxes[j, 1] + boxes[j, 3]
+            if fr["classes"][j] != "pedestrian" or iou[i, j] < 0.99 or abs(true - 50.0) < 1.0 or bottom > 359:
+                continue
+            assert kept[i] == (true <= 50.0), (fr["frame"], true, dist[i])
+            checked += 1
+    assert checked > 100

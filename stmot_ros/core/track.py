@@ -4,6 +4,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
+from typing import Any
+
 import numpy as np
 
 
@@ -49,6 +51,7 @@ class Track:
     spatial: FeatureModel | None = None
     temporal: FeatureModel | None = None
     world_xy: np.ndarray | None = None
+    world_pose: Any = None  # the EgoPose at which world_xy was measured (stamp for crossing times)
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
     score_sum: float = 0.0
 
@@ -75,3 +78,13 @@ class TrackOutput:
     box: np.ndarray
     score: float
     world_xy: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class TrackExit:
+    """A track ended because its object left the safe-distance circle: ``time`` is the interpolated crossing
+    stamp (s), ``world_xy`` (2,) m the first position outside."""
+
+    track_id: int
+    time: float
+    world_xy: np.ndarray

@@ -26,14 +26,15 @@ import numpy as np
 from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms, cosine_similarity
 from stmot_ros.core.association import Assignment, assign, fuse
-from stmot_ros.core.calibration import CameraModel, EgoPose, within_safe_distance, world_positions_and_distances
+from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, interpolate_crossing,
+                                        within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
                                          to_flow_grey)
 from stmot_ros.core.search_area import in_search_area, search_radii
-from stmot_ros.core.track import FeatureModel, Track, TrackOutput, TrackState
+from stmot_ros.core.track import FeatureModel, Track, TrackExit, TrackOutput, TrackState
 
 STAGES = ("clean", "predict", "flow", "features", "assignment", "update")
 
@@ -116,11 +117,16 @@ class Tracker:
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
         self._prev_yaw: float | None = None
+        self._pose: EgoPose | None = None
+        self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
+        self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
 
     # ------------------------------------------------------------------ the frame loop
     def step(self, frame: FrameInput) -> list[TrackOutput]:
         """Process one frame; returns the confirmed tracks associated in it."""
         self.frame_count += 1
+        self._pose = frame.ego_pose
+        self.exits = []
         with self._timed("clean"):
             dets, high = self._clean(frame.detections)
             dets, high, world = self._calibrate(dets, high, frame)
@@ -134,6 +140,7 @@ class Tracker:
             first, second = self._associate(cand, pred)
         with self._timed("update"):
             self._update(pred, cand, first, second)
+            self._leave(pred, first, second)
             self._spawn(cand, first)
             self._retire()
         return self._report()
@@ -164,6 +171,8 @@ class Tracker:
             return dets, high, None
         world, dist = world_positions_and_distances(dets.boxes, frame.camera, frame.ego_pose)
         keep = within_safe_distance(dist, self.config.safe_distance)
+        placed = ~keep & np.isfinite(world).all(axis=1)  # beyond the circle, but on the ground
+        self._outside = (dets.boxes[placed], world[placed])
         return dets.select(keep), high[keep], world[keep]
 
     # ------------------------------------------------------------------ 3. predict
@@ -296,7 +305,7 @@ class Tracker:
             t.score_sum += t.score
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
-                t.world_xy = cand.world_xy[d]
+                t.world_xy, t.world_pose = cand.world_xy[d], self._pose
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if k < n_first:
@@ -341,16 +350,47 @@ class Tracker:
             if self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if cand.world_xy is not None:
-                t.world_xy = cand.world_xy[d]
+                t.world_xy, t.world_pose = cand.world_xy[d], self._pose
             self._add_features(t, cand, d)
             self.tracks.append(t)
+
+    def _leave(self, pred: _Predicted, first: Assignment, second: tuple[Assignment, np.ndarray] | None) -> None:
+        """End confirmed tracks whose object is now detected beyond the safe distance.
+
+        A confirmed track left unmatched by both passes is matched by IoU (>= ``second_pass_iou``) to the
+        detections the safe-distance circle eliminated this frame; a matched track ends now, and its crossing
+        time is interpolated between its last position inside and the position outside (recorded in
+        :attr:`exits`).
+        """
+        boxes, world = self._outside
+        if not len(boxes) or self._pose is None:
+            return
+        matched = set(first.matches[:, 0].tolist())
+        if second is not None:
+            matched |= set(second[0].matches[:, 0].tolist())
+        idx = np.array([i for i, t in enumerate(self.tracks) if t.is_confirmed and i not in matched
+                        and t.world_xy is not None and t.world_pose is not None], dtype=np.int64)
+        if not len(idx):
+            return
+        iou = iou_matrix(pred.boxes[idx], boxes)
+        res = assign(np.where(iou >= self.config.second_pass_iou, iou, -np.inf), self.config.second_pass_iou)
+        for ti, di in res.matches.tolist():
+            t = self.tracks[idx[ti]]
+            assert t.world_pose is not None and t.world_xy is not None
+            try:
+                when = interpolate_crossing(t.world_pose.t, t.world_xy, self._pose.t, world[di], t.world_pose,
+                                            self._pose, self.config.safe_distance)
+            except CalibrationError:  # no crossing between the two (e.g. the vehicle turned away): now
+                when = self._pose.t
+            self.exits.append(TrackExit(t.track_id, when, world[di]))
+            t.state = TrackState.DELETED
 
     def _retire(self) -> None:
         cfg = self.config
         alive: list[Track] = []
         for t in self.tracks:
             limit = cfg.max_age if t.is_confirmed else cfg.max_age_tentative
-            if t.misses > limit:
+            if t.misses > limit or t.state is TrackState.DELETED:
                 t.state = TrackState.DELETED
                 self._ilda.remove_class(t.track_id)
             else:

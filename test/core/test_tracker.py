@@ -149,3 +149,26 @@ def test_ego_motion_compensation_shifts_predictions_by_fx_dpsi() -> None:
         ids[compensate] = seen
     assert len(set(ids[True])) == 1, ids[True]
     assert len(set(i for i in ids[False] if i is not None)) > 1, ids[False]
+
+
+def test_track_leaving_the_safe_distance_ends_at_the_interpolated_crossing() -> None:
+    """An object receding 2 m per frame along the axis: 49 m at frame 2, 51 m at frame 3. Its track ends at
+    frame 3, and the crossing of the 50 m circle is interpolated halfway between the two frames."""
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)   # fx = 320, horizon row 240
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1, safe_distance=50.0,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0)
+    tracker = Tracker(cfg)
+    reported, exits = [], []
+    for k in range(6):
+        d = 45.0 + 2.0 * k
+        foot, height = 240.0 + cam.fx * 1.5 / d, cam.fx * 1.75 / d
+        box = np.array([[320.0 - height / 5, foot - height, height / 2.5, height]])
+        outs = tracker.step(FrameInput(Detections(box, np.array([1.0])), camera=cam,
+                                       ego_pose=EgoPose(0.1 * k, 0.0, 0.0, 0.0)))
+        reported.append([o.track_id for o in outs])
+        exits.extend(tracker.exits)
+    assert reported[:3] == [[1], [1], [1]] and reported[3:] == [[], [], []]
+    assert len(exits) == 1 and exits[0].track_id == 1
+    assert abs(exits[0].time - 0.25) < 0.01
+    assert tracker.tracks == []
