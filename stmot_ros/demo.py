@@ -66,7 +66,9 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         _say(f"1/5 generating a {opts.duration:.0f} s driving scene ({opts.size[0]}x{opts.size[1]}) -> {bag}")
         synth = preset("default", seed=opts.seed, duration=opts.duration, width=opts.size[0],
                        height=opts.size[1], gt_max_distance=50.0)
-        generate(synth, bag, overwrite=True)
+        from tqdm import tqdm
+        with tqdm(total=round(synth.duration * synth.fps), desc="generating", unit="frame", leave=False) as bar:
+            generate(synth, bag, overwrite=True, on_frame=lambda _k: bar.update())
         start_ns, tracker = synth.start_ns, ["-p", "preset:=vehicle"]
     else:
         from stmot_ros.bags.conversion import ConvertOptions, convert
