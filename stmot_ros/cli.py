@@ -30,17 +30,30 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override one tracker setting (YAML value), may repeat")
 
 
-def _config(args: argparse.Namespace):
+def _parse_sets(items: list[str]) -> dict[str, object]:
+    """``--set KEY=VALUE`` items as a mapping (values parsed as YAML); StmotError for a malformed item."""
     import yaml
 
-    from stmot_ros.core.config import load_config
-    cfg = load_config(args.config, base=args.preset)
-    changes = {}
-    for item in args.set:
+    changes: dict[str, object] = {}
+    for item in items:
         key, sep, value = item.partition("=")
         if not sep:
             raise StmotError(f"--set {item!r}: expected KEY=VALUE")
         changes[key.strip()] = yaml.safe_load(value)
+    return changes
+
+
+def _write_json(path: Path | None, data: object) -> None:
+    """Write ``data`` as indented JSON to ``path`` (creating its folder); nothing when ``path`` is None."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+
+
+def _config(args: argparse.Namespace):
+    from stmot_ros.core.config import load_config
+    cfg = load_config(args.config, base=args.preset)
+    changes = _parse_sets(args.set)
     return cfg.replace(**changes) if changes else cfg
 
 
@@ -80,9 +93,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from stmot_ros.evaluation import evaluate_folders
     report = evaluate_folders(args.gt, args.results)
     print(report.table())
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report.to_json(), indent=2) + "\n", encoding="utf-8")
+    _write_json(args.json, report.to_json())
     return 0
 
 
@@ -100,9 +111,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"{seq.info.name:<16} {seq.info.width}x{seq.info.height}  fps(all features) {res.fps:7.1f}  "
               f"fps(config) {res.fps_config:7.1f}  fps(no features) {res.fps_no_features:7.1f}  "
               f"ms/frame (all features): {stages}", flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    _write_json(args.json, results)
     return 0
 
 
@@ -181,9 +190,7 @@ def _bench_convert(args: argparse.Namespace, options) -> int:
             m = getattr(b, mode)
             print(f"{b.sequence:<16} {b.width:>4}x{b.height:<4} {mode:<8} {m.fps:>9.0f} {m.mb_per_s:>8.0f} "
                   f"{m.seconds * 1e3:>8.1f}  {b.copy.seconds / m.seconds:.2f}", flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    _write_json(args.json, results)
     return 0
 
 
@@ -217,16 +224,10 @@ def _size(text: str) -> tuple[int, int]:
 def cmd_synth(args: argparse.Namespace) -> int:
     import signal
 
-    import yaml
     from tqdm import tqdm
 
-    from stmot_ros.synth import SynthError, generate, preset
-    changes = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SynthError(f"--set {item!r}: expected KEY=VALUE")
-        changes[key.strip()] = yaml.safe_load(value)
+    from stmot_ros.synth import generate, preset
+    changes = _parse_sets(args.set)
     for key in ("seed", "duration", "fps"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
