@@ -47,6 +47,7 @@ class TrackerConfig:
     # 2. time and space calibration
     safe_distance: float = 50.0
     ego_motion_compensation: bool = True
+    exit_gate: float = 3.0
     # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
     std_position: float = 0.02
     std_velocity: float = 0.004
@@ -123,6 +124,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
+    "exit_gate": FieldSpec("Largest world displacement (m) between a track's last position inside the safe "
+                           "distance and a detection outside it for the track to end there.", 0.0, 1000.0),
     "ego_motion_compensation": FieldSpec(
         "Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the "
         "paper; needs camera model and ego pose)."),

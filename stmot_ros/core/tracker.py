@@ -358,7 +358,8 @@ class Tracker:
         """End confirmed tracks whose object is now detected beyond the safe distance.
 
         A confirmed track left unmatched by both passes is matched by IoU (>= ``second_pass_iou``) to the
-        detections the safe-distance circle eliminated this frame; a matched track ends now, and its crossing
+        detections the safe-distance circle eliminated this frame, among those within ``exit_gate`` metres
+        of its last world position (a far object overlapping in the image is not the same object); a matched track ends now, and its crossing
         time is interpolated between its last position inside and the position outside (recorded in
         :attr:`exits`).
         """
@@ -373,7 +374,10 @@ class Tracker:
         if not len(idx):
             return
         iou = iou_matrix(pred.boxes[idx], boxes)
-        res = assign(np.where(iou >= self.config.second_pass_iou, iou, -np.inf), self.config.second_pass_iou)
+        last = np.stack([self.tracks[i].world_xy for i in idx])  # type: ignore[misc]
+        near = np.hypot(*(last[:, None, :] - world[None, :, :]).transpose(2, 0, 1)) <= self.config.exit_gate
+        ok = near & (iou >= self.config.second_pass_iou)
+        res = assign(np.where(ok, iou, -np.inf), self.config.second_pass_iou)
         for ti, di in res.matches.tolist():
             t = self.tracks[idx[ti]]
             assert t.world_pose is not None and t.world_xy is not None

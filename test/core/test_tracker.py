@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from stmot_ros.core.config import preset
-from stmot_ros.core.detection import Detections
+from stmot_ros.core.detection import Detections, iou_matrix
 from stmot_ros.core.tracker import FrameInput, Tracker
 
 H, W = 240, 480
@@ -172,3 +172,26 @@ def test_track_leaving_the_safe_distance_ends_at_the_interpolated_crossing() -> 
     assert len(exits) == 1 and exits[0].track_id == 1
     assert abs(exits[0].time - 0.25) < 0.01
     assert tracker.tracks == []
+
+
+def test_a_far_object_overlapping_in_the_image_does_not_end_a_track() -> None:
+    """A track at 40 m whose detection is missed while a 70 m object overlaps it in the image: not an exit."""
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1, safe_distance=50.0,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0)
+    tracker = Tracker(cfg)
+
+    def box(d: float) -> np.ndarray:
+        foot, height = 240.0 + cam.fx * 1.5 / d, cam.fx * 1.75 / d
+        return np.array([[320.0 - height / 5, foot - height, height / 2.5, height]])
+    for k in range(3):
+        tracker.step(FrameInput(Detections(box(40.0), np.array([1.0])), camera=cam,
+                                ego_pose=EgoPose(0.1 * k, 0.0, 0.0, 0.0)))
+    near = box(40.0)
+    foot70 = 240.0 + cam.fx * 1.5 / 70.0     # a box ending on this row stands 70 m away
+    far = np.array([[near[0, 0], near[0, 1], near[0, 2], foot70 - near[0, 1]]])  # the upper part of the near box
+    iou = float(iou_matrix(near, far)[0, 0])
+    assert iou >= cfg.second_pass_iou, iou  # the overlap alone would end the track
+    tracker.step(FrameInput(Detections(far, np.array([1.0])), camera=cam, ego_pose=EgoPose(0.3, 0, 0, 0)))
+    assert tracker.exits == [] and len(tracker.tracks) == 1
