@@ -80,3 +80,40 @@ def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> 
             assert kept[i] == (true <= 50.0), (fr["frame"], true, dist[i])
             checked += 1
     assert checked > 100
+
+
+def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> None:
+    """Generated scene, noise off: a lead car whose gap swings out to ~60 m. Its track ends when the car passes
+    the 50 m circle; the recorded crossing time lies between the two frames around it, and the car's true
+    distance (its near face, where the box's foot row is) crosses 50 m there."""
+    import json
+
+    import numpy as np
+
+    from stmot_ros.core.tracker import FrameInput, Tracker
+    out = tmp_path / "s"
+    assert main(["synth", "-o", str(out), "--preset", "clean", "--duration", "20", "--size", "640x360", "-q",
+                 "--set", "lead_car=1.0", "--set", "lead_gap_offset=22", "--set", "lead_gap_swing=14"]) == 0
+    mot = tmp_path / "s_mot"
+    scene = json.loads((mot / "scene.json").read_text())
+    seq = MOTSequence.open(mot)
+    side = load_sidecar(mot, seq.info.frame_rate)
+    assert side is not None
+    tracker = Tracker(preset("vehicle").replace(spatial=False))
+    exits = []
+    for k in seq.frames():
+        tracker.step(FrameInput(seq.detections[k], None, side.camera, side.pose(k)))
+        exits += [(k, e) for e in tracker.exits]
+    assert exits, "the lead car never left the safe-distance circle"
+    dt = 1.0 / seq.info.frame_rate
+    for k, e in exits:
+        assert (k - 2) * dt < e.time <= (k - 1) * dt, (k, e.time)
+        cur, prev = scene["frames"][k - 1], scene["frames"][k - 2]
+        j = int(np.argmin([np.hypot(*(np.array(w) - e.world_xy)) for w in cur["world"]]))
+        assert cur["classes"][j] == "car"
+        oid = cur["ids"][j]
+
+        def near_distance(fr: dict) -> float:
+            i = fr["ids"].index(oid)
+            return float(np.hypot(fr["near"][i][0] - fr["ego"][0], fr["near"][i][1] - fr["ego"][1]))
+        assert near_distance(prev) <= 51.5 and near_distance(cur) >= 48.5, (near_distance(prev), near_distance(cur))

@@ -57,6 +57,8 @@ class SynthOptions:
     parked_cars: float = 5.0            # per 100 m (both sides)
     oncoming_cars: float = 10.0         # cars in the other lane, per minute
     lead_car: float = 0.7               # probability of a car ahead in the ego lane
+    lead_gap_offset: float = 0.0        # m added to the lead car's mean gap (24-32 m)
+    lead_gap_swing: float = 0.0         # m added to the amplitude of its slow gap oscillation (3-8 m)
     trees: float = 8.0                  # street trees and lamp posts, per 100 m and side
     buildings: float = 0.75             # fraction of the sidewalk edges lined with facades
     # odometry (nav_msgs/Odometry on /odom)
@@ -113,7 +115,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "straight_min": (0.0, 1000.0), "straight_max": (0.0, 1000.0), "curve_min_deg": (1.0, 180.0),
     "curve_max_deg": (1.0, 180.0), "yaw0_deg": (-360.0, 360.0),
     "walkers": (0.0, 100.0), "standing": (0.0, 100.0), "crossings": (0.0, 20.0), "parked_cars": (0.0, 40.0),
-    "oncoming_cars": (0.0, 120.0), "lead_car": (0.0, 1.0), "trees": (0.0, 40.0), "buildings": (0.0, 1.0),
+    "oncoming_cars": (0.0, 120.0), "lead_car": (0.0, 1.0), "lead_gap_offset": (0.0, 200.0),
+    "lead_gap_swing": (0.0, 100.0), "trees": (0.0, 40.0), "buildings": (0.0, 1.0),
     "odom_rate": (1.0, 1000.0), "odom_offset": (0.0, 1.0), "odom_pos_noise": (0.0, 10.0),
     "odom_yaw_noise": (0.0, 1.0), "odom_pos_drift": (0.0, 10.0), "odom_yaw_drift": (0.0, 1.0),
     "odom_speed_noise": (0.0, 10.0), "odom_yaw_rate_noise": (0.0, 1.0),
