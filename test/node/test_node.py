@@ -184,6 +184,13 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
             wait_for_subscriptions(tf_pub, executor=h.executor)
         wait_for_subscriptions(h.pub_info, executor=h.executor)
         wait_for_subscriptions(h.pub_odom, executor=h.executor)
+        # calibration inputs first: camera_info and odometry travel on their own topics, so wait until the node
+        # reports itself calibrated before the frames come
+        from msg_adapters.diagnostics import diagnostic_values
+        h.pub_info.publish(camera_info(h.f, T0 - PERIOD, "camera", calib))
+        h.pub_odom.publish(odometry(h.f, T0 - PERIOD, "odom", "base_link", 0.0, 0.0, 0.0))
+        h.spin_until(lambda: any(diagnostic_values(d)[2].get("calibrated") == "True" for d in h.diagnostics),
+                     what="the node reporting calibrated")
         for k in range(10):
             stamp = T0 + k * PERIOD
             h.pub_odom.publish(odometry(h.f, stamp - PERIOD // 2, "odom", "base_link", 0.0, 0.0, 0.0))
