@@ -4,9 +4,9 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-from typing import Any
-
 import numpy as np
+
+from stmot_ros.core.calibration import EgoPose
 
 
 class TrackState(enum.Enum):
@@ -51,7 +51,7 @@ class Track:
     spatial: FeatureModel | None = None
     temporal: FeatureModel | None = None
     world_xy: np.ndarray | None = None
-    world_pose: Any = None  # the EgoPose at which world_xy was measured (stamp for crossing times)
+    world_pose: EgoPose | None = None  # the ego pose at which world_xy was measured (crossing times)
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
     score_sum: float = 0.0
 

@@ -27,7 +27,7 @@ from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms, cosine_similarity
 from stmot_ros.core.association import Assignment, assign, fuse
 from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, interpolate_crossing,
-                                        within_safe_distance, world_positions_and_distances)
+                                        within_safe_distance, world_positions_and_distances, wrap_angle)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
 from stmot_ros.core.ilda import IncrementalLDA
@@ -188,7 +188,7 @@ class Tracker:
         prev, self._prev_yaw = self._prev_yaw, frame.ego_pose.yaw
         if prev is None or not self.config.ego_motion_compensation:
             return 0.0
-        dpsi = float(np.angle(np.exp(1j * (frame.ego_pose.yaw - prev))))
+        dpsi = wrap_angle(frame.ego_pose.yaw - prev)
         return frame.camera.fx * dpsi
 
     def _predict(self, shift_u: float = 0.0) -> _Predicted:

@@ -17,6 +17,7 @@ stops the node: it is counted, reported in /diagnostics and logged (throttled).
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -266,7 +267,7 @@ class StmotNode(Node):
     def _on_set_parameters(self, changed: list[Any]) -> SetParametersResult:
         try:
             node_changes, tracker_changes = params.split_changes({p.name: p.value for p in changed})
-            settings = params.node_settings({**params.dataclasses.asdict(self.settings), **node_changes})
+            settings = params.node_settings({**dataclasses.asdict(self.settings), **node_changes})
             config = self.tracker.config.replace(**tracker_changes) if tracker_changes else self.tracker.config
         except ConfigError as e:
             return SetParametersResult(successful=False, reason=str(e))
