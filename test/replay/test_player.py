@@ -110,8 +110,10 @@ def test_remap_and_topics(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -
 
 def test_clock_carries_the_bag_time(bag30: BagInfo, domain: DomainClaim) -> None:
     env = domain.env()
+    # the counter ends on /clock itself: waiting for all 30 detections made the test hang whenever one of them
+    # was lost to late discovery under load, which is not what this test is about
     sub = node("counter", counter_args({"/clock": "rosgraph_msgs/msg/Clock:best_effort", DETS: DET_T},
-                                       {DETS: 30}), env)
+                                       {"/clock": 20}), env)
     try:
         player = replay([str(bag30.path), "--rate", "1", "--clock", "50", "--wait-for-subscribers", "1",
                          "--wait-topics", DETS, "/clock"], env)
