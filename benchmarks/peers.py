@@ -37,6 +37,7 @@ from benchmarks.peers import bytetrack, iou_tracker, sort  # noqa: E402
 from benchmarks.peers.common import Frame, PeerOutput, rows_from_outputs  # noqa: E402
 from stmot_ros.cli import default_mot15  # noqa: E402
 from stmot_ros.core.config import preset  # noqa: E402
+from stmot_ros.core.fixed_lag import FixedLagOutput  # noqa: E402
 from stmot_ros.core.tracker import FrameInput, Tracker  # noqa: E402
 from stmot_ros.evaluation import evaluate  # noqa: E402
 from stmot_ros.mot15 import MOTSequence, find_sequences, read_mot_file  # noqa: E402
@@ -132,12 +133,15 @@ def main() -> int:
 
     def run_ours(cfg: Any, n: str) -> tuple[float, np.ndarray]:
         tracker = Tracker(cfg)
+        lagged: FixedLagOutput[int] = FixedLagOutput(cfg.output_lag, cfg.report_max_misses)
         out = []
         t0 = time.perf_counter()
-        for d in dets[n]:
-            out.append(tracker.step(FrameInput(d)))
+        for f, d in enumerate(dets[n], start=1):
+            tracker.step(FrameInput(d))
+            out.extend(lagged.push(f, tracker.snapshots()))
+        out.extend(lagged.flush())
         elapsed = time.perf_counter() - t0
-        rows = [(f, o.track_id, *o.box, o.score) for f, outs in enumerate(out, start=1) for o in outs]
+        rows = [(f, o.track_id, *o.box, o.score) for f, outs in out for o in outs]
         return elapsed, np.array(rows, dtype=np.float64).reshape(-1, 7)
 
     # ---- speed: tracker-only, detections pre-loaded, interleaved repeats, median

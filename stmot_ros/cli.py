@@ -1,6 +1,6 @@
 """``stmot``: one command line with subcommands (a thin layer over the library functions).
 
-    stmot track PATH... -o OUT_DIR [--config YAML] [--preset paper|default]
+    stmot track PATH... -o OUT_DIR [--config YAML] [--preset default|online|vehicle|paper]
     stmot eval --gt PATH... --results OUT_DIR [--json FILE]
     stmot bench [PATH...] [--json FILE]
     stmot demo                       # the README's main command (tracks and scores the shared TUD-Campus)
@@ -25,7 +25,9 @@ from stmot_ros.errors import StmotError
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="YAML file of tracker settings (on top of the preset)")
-    p.add_argument("--preset", default="default", choices=["default", "vehicle", "paper"], help="base settings")
+    from stmot_ros.core.config import PRESETS
+
+    p.add_argument("--preset", default="default", choices=list(PRESETS), help="base settings")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one tracker setting (YAML value), may repeat")
 

@@ -13,6 +13,8 @@ from typing import Callable
 import numpy as np
 
 from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.fixed_lag import FixedLagOutput
+from stmot_ros.core.track import TrackOutput
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
 from stmot_ros.mot15 import MOTSequence, write_mot_results
 from stmot_ros.sidecar import load_sidecar
@@ -48,6 +50,7 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
     camera model and ego pose, so the tracker places detections in the world and applies the safe distance.
     """
     tracker = Tracker(cfg)
+    lagged: FixedLagOutput[int] = FixedLagOutput(cfg.output_lag, cfg.report_max_misses)
     use_images = needs_images(cfg)
     side = load_sidecar(seq.info.path, seq.info.frame_rate) if calibrate else None
     rows: list[tuple[float, ...]] = []
@@ -59,15 +62,22 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
             image = images[frame] if images is not None else seq.read_image(frame)
         t0 = time.perf_counter()
         camera, pose = (side.camera, side.pose(frame)) if side is not None else (None, None)
-        outputs = tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
+        tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
+        due = lagged.push(frame, tracker.snapshots())
         tracker_time += time.perf_counter() - t0
-        for o in outputs:
-            rows.append((frame, o.track_id, *o.box, o.score))
+        _add_rows(rows, due)
         if on_frame is not None:
             on_frame(frame)
+    _add_rows(rows, lagged.flush())
     total = time.perf_counter() - t_start
     arr = np.array(rows, dtype=np.float64).reshape(-1, 7)
     return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total)
+
+
+def _add_rows(rows: list[tuple[float, ...]], due: list[tuple[int, list[TrackOutput]]]) -> None:
+    for frame, outputs in due:
+        for o in outputs:
+            rows.append((frame, o.track_id, *o.box, o.score))
 
 
 def save_run(run: TrackRun, out_dir: Path) -> Path:
@@ -105,9 +115,11 @@ def bench_sequence(seq: MOTSequence, cfg: TrackerConfig, repeats: int = 3) -> Be
     def one(c: TrackerConfig) -> tuple[float, dict[str, float]]:
         imgs = images if needs_images(c) else None
         tracker = Tracker(c)
+        lagged: FixedLagOutput[int] = FixedLagOutput(c.output_lag, c.report_max_misses)
         t0 = time.perf_counter()
         for f in seq.frames():
             tracker.step(FrameInput(dets[f], None if imgs is None else imgs[f]))
+            lagged.push(f, tracker.snapshots())
         elapsed = time.perf_counter() - t0
         return n / elapsed, {s: 1000.0 * tracker.stage_seconds[s] / n for s in STAGES}
 

@@ -1,9 +1,11 @@
 """The tracker's one configuration: a typed, validated, frozen dataclass, loadable from YAML.
 
 Every number the frame loop uses lives here, with its unit and valid range in :data:`FIELD_SPECS`, so the
-ROS node can declare each field once as a parameter with a description and a range. Two presets ship:
+ROS node can declare each field once as a parameter with a description and a range. Four presets ship:
 
-* ``default`` — the settings measured best on the shared MOT15 sequences (README, "Results").
+* ``default`` — the settings measured best on the shared MOT15 sequences (README, "Results"): near-online,
+  the output of each frame held back ``output_lag`` = 5 frames (see :mod:`fixed_lag`).
+* ``online``  — the best purely online settings on the same sequences (``output_lag`` = 0); the field defaults.
 * ``vehicle`` — tuned on the synthetic driving scene (fast image motion from ego motion, calibrated scores).
 * ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
   (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
@@ -89,6 +91,7 @@ class TrackerConfig:
     report_max_misses: int = 2
     report_detection_box: bool = False
     report_score_quantile: float = 0.35
+    output_lag: int = 0
 
     def __post_init__(self) -> None:
         validate(self)
@@ -180,6 +183,10 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "report_score_quantile": FieldSpec(
         "A confirmed track is reported only while the mean score of its detections is at least this quantile "
         "of the stream's recent scores (suppresses persistent false detections); 0 disables.", 0.0, 1.0),
+    "output_lag": FieldSpec(
+        "Frames by which the output is held back so that what follows can amend it (near-online): tracks are "
+        "reported from their first frame once confirmed and short misses are interpolated; 0 is online.",
+        0, 300),
 }
 
 
@@ -241,7 +248,9 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
 
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "default": {},
+    # backfilling confirmed tracks makes a stricter confirmation free: min_hits 6 without the fast path
+    "default": {"output_lag": 5, "min_hits": 6, "fast_confirm_quantile": 1.0},
+    "online": {},
     "vehicle": {
         # tuned on the synthetic driving scene (stmot synth): ego motion makes image motion fast, detector
         # scores are calibrated in [0, 1], boxes are tight; measured in the README ("A synthetic driving scene")
@@ -288,7 +297,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 def preset(name: str) -> TrackerConfig:
-    """The named preset (``default``, ``vehicle`` or ``paper``)."""
+    """The named preset (a key of :data:`PRESETS`: ``default``, ``online``, ``vehicle`` or ``paper``)."""
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
     return from_mapping(PRESETS[name], source=f"preset {name}")

@@ -88,3 +88,28 @@ class TrackExit:
     track_id: int
     time: float
     world_xy: np.ndarray
+
+
+@dataclass(frozen=True)
+class TrackSnapshot:
+    """One live track (tentative or confirmed) at the end of a frame.
+
+    ``box`` (4,) tlwh pixels is what would be reported for it now; ``misses`` the frames since its last
+    association (0: associated in this frame); ``reportable`` whether its mean score passes the report floor;
+    ``world_xy`` (2,) metres in the odom frame, or None.
+    """
+
+    track_id: int
+    box: np.ndarray
+    score: float
+    world_xy: np.ndarray | None
+    misses: int
+    confirmed: bool
+    reportable: bool
+
+    @property
+    def matched(self) -> bool:
+        return self.misses == 0
+
+    def output(self) -> TrackOutput:
+        return TrackOutput(self.track_id, self.box, self.score, self.world_xy)

@@ -34,7 +34,7 @@ from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
                                          to_flow_grey)
 from stmot_ros.core.search_area import in_search_area, search_radii
-from stmot_ros.core.track import FeatureModel, Track, TrackExit, TrackOutput, TrackState
+from stmot_ros.core.track import FeatureModel, Track, TrackExit, TrackOutput, TrackSnapshot, TrackState
 
 STAGES = ("clean", "predict", "flow", "features", "assignment", "update")
 
@@ -403,11 +403,17 @@ class Tracker:
 
     def _report(self) -> list[TrackOutput]:
         cfg = self.config
+        return [s.output() for s in self.snapshots()
+                if s.confirmed and s.misses <= cfg.report_max_misses and s.reportable]
+
+    def snapshots(self) -> list[TrackSnapshot]:
+        """Every live track as it stands now, tentative ones included (what :mod:`fixed_lag` reports from)."""
+        cfg = self.config
         floor = self._scores.quantile(cfg.report_score_quantile) if cfg.report_score_quantile > 0 else -np.inf
-        return [TrackOutput(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0
-                            else t.box_tlwh(), t.score, t.world_xy)
-                for t in self.tracks
-                if t.is_confirmed and t.misses <= cfg.report_max_misses and t.mean_score >= floor]
+        return [TrackSnapshot(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0
+                              else t.box_tlwh(), t.score, t.world_xy, t.misses, t.is_confirmed,
+                              t.mean_score >= floor)
+                for t in self.tracks]
 
     def live_tracks(self) -> Iterator[Track]:
         """Tracks not yet removed (tentative and confirmed)."""

@@ -9,6 +9,10 @@ Publishes: ``tracks`` (vision_msgs/Detection2DArray, the image's header; ``id`` 
   ``tracks/image`` (sensor_msgs/Image, only with ``publish_debug_image``) and ``/diagnostics`` at
   ``diagnostics_period``.
 
+With ``output_lag`` > 0 the tracks of a frame are published ``output_lag`` frames later, with the frame's own
+header (:mod:`stmot_ros.core.fixed_lag`); when no frame arrives for ``flush_timeout`` s the frames held back are
+published (counted as ``early_flushes`` when the stream then resumes: those frames had less look-ahead).
+
 Each detection array is paired with the image of the same stamp (or within ``sync_slop``) by
 :class:`~stmot_ros.node.sync.StampSynchronizer`; odometry goes into a bounded pose buffer and the ego pose at
 the image stamp is interpolated (paper eq. 1). Frames are processed in stamp order in the subscription
@@ -22,7 +26,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import cv2
 import numpy as np
@@ -45,6 +49,7 @@ from msg_adapters.vision import track_array, valid_detection_rows
 from stmot_ros.core.calibration import CameraModel, CalibrationError, EgoPose, PoseBuffer
 from stmot_ros.core.config import TrackerConfig, to_mapping
 from stmot_ros.core.detection import Detections
+from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.tracker import FrameInput, Tracker
 from stmot_ros.errors import ConfigError, StmotError
 from stmot_ros.node import params
@@ -55,6 +60,15 @@ from stmot_ros.node.sync import StampSynchronizer
 NS = 1_000_000_000
 TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame means the source restarted (bag loop)
 RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
+FLUSH_POLL_S = 0.05           # how often the output-lag flush timeout is checked (steady clock)
+
+
+class _Frame(NamedTuple):
+    """What publishing a frame's tracks needs: its stamp (ns), camera frame id and (debug image only) image."""
+
+    stamp_ns: int
+    frame_id: str
+    image: np.ndarray | None
 
 
 class StmotNode(Node):
@@ -64,6 +78,9 @@ class StmotNode(Node):
         super().__init__("stmot_node", **kwargs)
         self.settings, config = params.declare(self)
         self.tracker = Tracker(config)
+        self._lagged: FixedLagOutput[_Frame] = FixedLagOutput(config.output_lag, config.report_max_misses)
+        self._last_frame_wall = 0.0
+        self._flushed = False  # frames were flushed for a pause; counted as early if the stream resumes
         self.stats = NodeStats()
         self._factory = RclpyFactory()
         self._sync: StampSynchronizer[Any, Any] = StampSynchronizer(int(self.settings.sync_slop * NS),
@@ -109,6 +126,8 @@ class StmotNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._diag_timer = self.create_timer(s.diagnostics_period, self._diagnostics,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._flush_timer = self.create_timer(FLUSH_POLL_S, self._flush_if_idle,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"tracking {image_topic}{'/compressed' if s.image_transport == 'compressed' else ''} + "
             f"{self.resolve_topic_name('detections')} -> {self.resolve_topic_name('tracks')} "
@@ -201,14 +220,17 @@ class StmotNode(Node):
             return
         dets = self._detections(det_msg)
         camera, pose = self._calibration_inputs(stamp_ns)
-        outputs = self.tracker.step(FrameInput(dets, image, camera, pose))
-        frame_id = str(image_msg.header.frame_id)
-        self._publish(stamp_ns, frame_id, outputs, image)
+        self.tracker.step(FrameInput(dets, image, camera, pose))
+        if self._flushed:
+            self.stats.early_flushes += 1
+            self._flushed = False
+        frame = _Frame(stamp_ns, str(image_msg.header.frame_id),
+                       image if self.settings.publish_debug_image else None)
+        for done, outputs in self._lagged.push(frame, self.tracker.snapshots()):
+            self._publish(done, outputs)
+        self._last_frame_wall = time.monotonic()
         self.stats.frames += 1
         self.stats.processing_ms.add(1000.0 * (time.perf_counter() - t0))
-        lag = self.get_clock().now().nanoseconds - stamp_ns
-        if 0 <= lag < 60 * NS:  # only meaningful when stamps and the node clock share a time base
-            self.stats.latency_ms.add(lag / 1e6)
 
     def _decode(self, msg: Any) -> np.ndarray | None:
         try:
@@ -245,7 +267,21 @@ class StmotNode(Node):
         return self._camera, pose
 
     # ------------------------------------------------------------------ outputs
-    def _publish(self, stamp_ns: int, frame_id: str, outputs: Sequence[Any], image: np.ndarray | None) -> None:
+    def _flush_if_idle(self) -> None:
+        if len(self._lagged) and time.monotonic() - self._last_frame_wall > self.settings.flush_timeout:
+            self.flush()
+            self._flushed = True
+
+    def flush(self) -> None:
+        """Publish every frame held back by the output lag."""
+        for done, outputs in self._lagged.flush():
+            self._publish(done, outputs)
+
+    def _publish(self, frame: _Frame, outputs: Sequence[Any]) -> None:
+        stamp_ns, frame_id, image = frame
+        lag = self.get_clock().now().nanoseconds - stamp_ns
+        if 0 <= lag < 60 * NS:  # only meaningful when stamps and the node clock share a time base
+            self.stats.latency_ms.add(lag / 1e6)
         f = self._factory
         boxes = np.array([o.box for o in outputs]).reshape(-1, 4)
         scores = [o.score for o in outputs]
@@ -253,7 +289,7 @@ class StmotNode(Node):
         positions = [o.world_xy for o in outputs]
         msg = track_array(f, stamp_ns, frame_id, boxes, scores, ids, self.settings.class_id, positions)
         self._pub_tracks.publish(msg)
-        live = {t.track_id for t in self.tracker.live_tracks()}
+        live = {t.track_id for t in self.tracker.live_tracks()} | self._lagged.pending_ids()
         if self.settings.publish_markers:
             placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]
             ended = sorted(self._published_ids - live)
@@ -276,6 +312,9 @@ class StmotNode(Node):
         if self._calibration is not None:
             self._camera = self._camera_model(self._calibration)
         if config != self.tracker.config:
+            if (config.output_lag, config.report_max_misses) != (self._lagged.lag, self._lagged.max_predicted):
+                self.flush()
+                self._lagged = FixedLagOutput(config.output_lag, config.report_max_misses)
             self.tracker.reconfigure(config)
             self.get_logger().info(f"tracker reconfigured: {', '.join(sorted(tracker_changes))}")
         return SetParametersResult(successful=True)
@@ -289,6 +328,7 @@ class StmotNode(Node):
                       latency_p50_ms=st.latency_ms.p(50), latency_p99_ms=st.latency_ms.p(99),
                       unpaired_images=sc.unpaired_images, unpaired_detections=sc.unpaired_detections,
                       late=sc.late, overflow=sc.overflow, resets=st.resets,
+                      output_lag_frames=self._lagged.lag, early_flushes=st.early_flushes,
                       calibrated=self._camera is not None and len(self._poses) > 0)
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
         level, message = self._health(values)
@@ -318,6 +358,7 @@ class StmotNode(Node):
 
     def _reset(self, reason: str, restart_stamp: int) -> None:
         self._restart = (restart_stamp, time.monotonic() + RESTART_GRACE_S)
+        self.flush()  # the frames held back belong to the stream before the restart
         self.tracker.reset()
         self._sync.reset()
         self._poses.clear()
@@ -368,6 +409,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         pass
     finally:
         if node is not None:
+            if rclpy.ok():  # a clean stop: publish what the output lag still holds
+                node.flush()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -13,7 +13,8 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from stmot_ros.core.config import FIELD_SPECS, FieldSpec, TrackerConfig, from_mapping, preset, to_mapping
+from stmot_ros.core.config import (FIELD_SPECS, PRESETS, FieldSpec, TrackerConfig, from_mapping, preset,
+                                   to_mapping)
 from stmot_ros.errors import ConfigError
 
 
@@ -37,11 +38,12 @@ class NodeSettings:
     publish_debug_image: bool = False
     diagnostics_period: float = 1.0
     max_processing_ms: float = 50.0
+    flush_timeout: float = 0.5
 
 
 NODE_SPECS: dict[str, FieldSpec] = {
-    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default, vehicle or paper (start-up "
-                        "only)."),
+    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default, online, vehicle or "
+                        "paper (start-up only)."),
     "image_transport": FieldSpec("raw: subscribe sensor_msgs/Image on 'image'; compressed: "
                                  "sensor_msgs/CompressedImage on 'image/compressed' (start-up only)."),
     "reliable": FieldSpec("Reliable QoS for image, detections, camera_info and odom instead of the sensor-data "
@@ -64,6 +66,8 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "diagnostics_period": FieldSpec("Period of /diagnostics (s).", 0.05, 60.0),
     "max_processing_ms": FieldSpec("Per-frame processing time (p99) above which diagnostics report WARN (ms).",
                                    0.1, 10000.0),
+    "flush_timeout": FieldSpec("With output_lag > 0: seconds without a new frame after which the frames held back "
+                               "are published (the stream paused or ended).", 0.01, 60.0),
 }
 
 STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf"})
@@ -124,8 +128,8 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
     settings = NodeSettings(**kwargs)
     if settings.image_transport not in ("raw", "compressed"):
         raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not raw or compressed")
-    if settings.preset not in ("default", "vehicle", "paper"):
-        raise ConfigError(f"parameter preset: {settings.preset!r} is not default, vehicle or paper")
+    if settings.preset not in PRESETS:
+        raise ConfigError(f"parameter preset: {settings.preset!r} is not one of {', '.join(PRESETS)}")
     return settings
 
 

@@ -22,7 +22,8 @@ messages can wait that long (the player warns once when an acknowledgement takes
 **Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
 ``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
 bag has). Before the first message of a frame goes out, the player waits until a message with the header
-stamp of each earlier frame has arrived on ``lockstep_output`` (default ``/tracks``), at most
+stamp of each earlier frame (but the ``lockstep_lag`` newest, for a node that holds its output back) has arrived
+on ``lockstep_output`` (default ``/tracks``), at most
 ``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
 reliable as for ``rate == 0``. Messages without a header, or with a stamp of no frame, go out in order
 without waiting. With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
@@ -92,6 +93,7 @@ class PlayOptions:
     lockstep_output: str = "/tracks"
     lockstep_output_type: str | None = None  # default: the type its publishers announce
     lockstep_timeout: float = 10.0
+    lockstep_lag: int = 0               # frames the node holds its output back (its output_lag)
     record: Path | None = None
     record_topics: tuple[str, ...] = ()
     record_log_time: Literal["receive", "header"] = "receive"
@@ -111,6 +113,7 @@ class PlayOptions:
             (self.wait_for_subscribers >= 0, f"wait for {self.wait_for_subscribers} subscribers: must be >= 0"),
             (self.window >= 1, f"in-flight window {self.window} must be >= 1"),
             (min(self.wait_timeout, self.ack_timeout, self.lockstep_timeout) > 0, "timeouts must be > 0"),
+            (self.lockstep_lag >= 0, f"lockstep lag {self.lockstep_lag} must be >= 0"),
             (self.record_idle >= 0, f"record idle time {self.record_idle} s must be >= 0"),
             (self.max_loops is None or self.max_loops >= 1, f"max loops {self.max_loops} must be >= 1"),
             (self.record is None or bool(self.record_topics), "record: no topics to record (--record-topics)"),
@@ -394,7 +397,7 @@ class _Player:
         waited = False
         if k > self.lock.highest:
             if self.lock.pending:
-                if not self._wait_frames_before(k):
+                if not self._wait_frames_before(k - self.opt.lockstep_lag):
                     return None
                 waited = True
             self.lock.highest = k
