@@ -35,8 +35,12 @@ from test.ros_env import claim_domain, rclpy_context, wait_for_publishers, wait_
 NS = 1_000_000_000
 
 
+PRESET = "online"  # latency of a frame's own output: the default preset holds each frame back 5 frames
+
+
 def node_args(transport: str) -> list[str]:
-    return ["-p", "reliable:=true", "-p", "calibrate:=false", "-p", f"image_transport:={transport}",
+    return ["-p", f"preset:={PRESET}", "-p", "reliable:=true", "-p", "calibrate:=false",
+            "-p", f"image_transport:={transport}",
             "-r", "image:=/camera/image_raw", "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
 
 
@@ -126,7 +130,7 @@ def measure_throughput(bag: Path, seq: Path, transport: str, work: Path) -> dict
               "--summary-json", str(summary), env=claim.env())
     rep = json.loads(summary.read_text())
     ros_fps = rep["frames"] / rep["wall_s"]
-    run = track_sequence(MOTSequence.open(seq), preset("default"))
+    run = track_sequence(MOTSequence.open(seq), preset(PRESET))
     return {"replay_lockstep_fps": ros_fps, "track_fps_tracker_only": run.fps,
             "track_fps_with_decoding": run.frames / run.total_seconds,
             "ratio_vs_track_with_decoding": ros_fps / (run.frames / run.total_seconds)}

@@ -4,7 +4,7 @@
 stmot_node:
   ros__parameters:
     # --- node
-    # Tracker preset the other tracker parameters start from: default or paper (start-up only).
+    # Tracker preset the other tracker parameters start from: default, online, vehicle or paper (start-up only).
     preset: default
     # raw: subscribe sensor_msgs/Image on 'image'; compressed: sensor_msgs/CompressedImage on 'image/compressed' (start-up only).
     image_transport: raw
@@ -36,6 +36,8 @@ stmot_node:
     diagnostics_period: 1.0
     # Per-frame processing time (p99) above which diagnostics report WARN (ms).
     max_processing_ms: 50.0
+    # With output_lag > 0: seconds without a new frame after which the frames held back are published (the stream paused or ended).
+    flush_timeout: 0.5
     # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
     # Detections scoring below this are dropped before anything else (detector units).
     # min_confidence: -1000000000.0
@@ -53,6 +55,10 @@ stmot_node:
     # min_box_height: 0.0
     # Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated (only when a camera model and ego pose are available).
     # safe_distance: 50.0
+    # Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the paper; needs camera model and ego pose).
+    # ego_motion_compensation: true
+    # Largest world displacement (m) between a track's last position inside the safe distance and a detection outside it for the track to end there.
+    # exit_gate: 3.0
     # Kalman process/initial std of position and size, as a fraction of box height.
     # std_position: 0.02
     # Kalman process std of velocity, fraction of box height per frame.
@@ -112,11 +118,11 @@ stmot_node:
     # Minimum IoU for a second-pass match.
     # second_pass_iou: 0.4
     # Associations needed before a track is confirmed and reported.
-    # min_hits: 4
+    # min_hits: 6
     # Associations after which a confidently detected track is confirmed early.
     # fast_confirm_hits: 1
     # A tentative track whose mean detection score reaches this quantile of the stream's recent scores is confirmed after fast_confirm_hits associations instead of min_hits; 1 disables.
-    # fast_confirm_quantile: 0.9
+    # fast_confirm_quantile: 1.0
     # Unassociated frames after which a confirmed track is removed.
     # max_age: 15
     # Unassociated frames after which a tentative track is removed.
@@ -127,3 +133,5 @@ stmot_node:
     # report_detection_box: false
     # A confirmed track is reported only while the mean score of its detections is at least this quantile of the stream's recent scores (suppresses persistent false detections); 0 disables.
     # report_score_quantile: 0.35
+    # Frames by which the output is held back so that what follows can amend it (near-online): tracks are reported from their first frame once confirmed and short misses are interpolated; 0 is online.
+    # output_lag: 5

@@ -55,6 +55,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
     from stmot_ros.evaluation import evaluate
     from stmot_ros.mot15 import MOTSequence, read_mot_file
     from stmot_ros.replay.player import PlayOptions, play
+    from stmot_ros.core.config import preset as tracker_preset
     from stmot_ros.synth import generate, preset
 
     t_start = time.monotonic()
@@ -69,7 +70,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         from tqdm import tqdm
         with tqdm(total=round(synth.duration * synth.fps), desc="generating", unit="frame", leave=False) as bar:
             generate(synth, bag, overwrite=True, on_frame=lambda _k: bar.update())
-        start_ns, tracker = synth.start_ns, ["-p", "preset:=vehicle"]
+        start_ns, tracker, lag = synth.start_ns, ["-p", "preset:=vehicle"], tracker_preset("vehicle").output_lag
     else:
         from stmot_ros.bags.conversion import ConvertOptions, convert
         mot = opts.mot15
@@ -77,6 +78,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         _say(f"1/5 converting {mot} -> {bag}")
         convert([mot], out, ConvertOptions(overwrite=True))
         start_ns, tracker = ConvertOptions().start_ns, ["-p", "preset:=default", "-p", "calibrate:=false"]
+        lag = tracker_preset("default").output_lag  # near-online: lockstep waits for frame k-lag
     env = _ros_env()
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
     _say(f"2/5 starting stmot_node (ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, LOCALHOST discovery)")
@@ -87,7 +89,8 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         node = subprocess.Popen(node_cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         try:
             _say("3/5 replaying the bag through the node over DDS (lockstep), recording /tracks")
-            report = play(bag, PlayOptions(rate=0.0, lockstep=True, record=rec, record_topics=("/tracks",),
+            report = play(bag, PlayOptions(rate=0.0, lockstep=True, lockstep_lag=lag, record=rec,
+                                           record_topics=("/tracks",),
                                            overwrite=True, wait_for_subscribers=1, progress=True,
                                            wait_topics=("/camera/image_raw/compressed", "/detections"),
                                            wait_timeout=60.0))

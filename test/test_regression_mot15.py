@@ -1,4 +1,4 @@
-"""MOT15 regression: the default preset on TUD-Campus and TUD-Stadtmitte stays above measured floors.
+"""MOT15 regression: the default (near-online) and online presets stay above measured floors.
 
 Floors are the values measured when the defaults were chosen (README, "Results") minus 1.5 points, so a
 change that costs accuracy fails here; raise them when the tracker gets better.
@@ -14,21 +14,24 @@ from stmot_ros.evaluation import evaluate
 from stmot_ros.mot15 import MOTSequence, read_mot_file
 from stmot_ros.runner import track_sequence
 
-# measured 2026-12-13 with the default preset: MOTA, IDF1, HOTA
+# measured 2026-12-13: (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
-    "TUD-Campus": (52.9, 64.0, 43.1),
-    "TUD-Stadtmitte": (60.6, 74.4, 46.3),
+    ("default", "TUD-Campus"): (54.3, 65.1, 45.2),
+    ("default", "TUD-Stadtmitte"): (64.9, 77.4, 49.1),
+    ("default", "ADL-Rundle-6"): (42.7, 49.4, 36.2),
+    ("online", "TUD-Campus"): (52.9, 64.0, 43.1),
+    ("online", "TUD-Stadtmitte"): (60.6, 74.4, 46.3),
 }
 MARGIN = 1.5
 
 
-@pytest.mark.parametrize("name", sorted(MEASURED))
-def test_default_preset_floor(mot15: Path, name: str) -> None:
+@pytest.mark.parametrize("preset_name,name", sorted(MEASURED))
+def test_preset_floor(mot15: Path, preset_name: str, name: str) -> None:
     seq = MOTSequence.open(mot15 / name)
-    run = track_sequence(seq, preset("default"))
+    run = track_sequence(seq, preset(preset_name))
     gt = read_mot_file(seq.info.path / "gt" / "gt.txt", "gt", seq.info.length)
     scores = evaluate({name: (gt, seq.info.length)}, {name: run.rows}).sequences[name]
-    mota, idf1, hota = MEASURED[name]
+    mota, idf1, hota = MEASURED[preset_name, name]
     assert scores["MOTA"] >= mota - MARGIN, scores
     assert scores["IDF1"] >= idf1 - MARGIN, scores
     assert scores["HOTA"] >= hota - MARGIN, scores

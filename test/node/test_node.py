@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stmot_ros.core.config import preset
 from test.node.harness import NS, harness, node_process, scene_frame
 from test.ros_env import claim_domain
 
@@ -208,3 +209,38 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
         assert abs(p.x - d) < 0.6 and abs(p.y + d * 75 / 160) < 0.6
         h.spin_until(lambda: bool(markers), what="a MarkerArray")
         assert markers[-1].markers[0].header.frame_id == "odom"
+
+
+def test_output_lag_publishes_each_frame_late_with_its_own_stamp_then_flushes(tmp_path: Path) -> None:
+    """Default preset: output_lag 5, min_hits 6. Frame k's tracks come after frame k+5 went in, back-filled from
+    the first frame; the last 5 come after flush_timeout without frames; a resumed stream counts the flush."""
+    lag = preset("default").output_lag
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        for k in range(12):
+            img, boxes = scene_frame(k)
+            h.publish_frame(T0 + k * PERIOD, img, boxes)
+            if k >= lag:
+                h.spin_until(lambda: T0 + (k - lag) * PERIOD in h.tracks, what=f"tracks of frame {k - lag}")
+        assert max(h.tracks) == T0 + (11 - lag) * PERIOD, "nothing is published before its lag is over"
+        assert len(h.track_ids(T0)) == 2, "frame 0 is reported once the tracks are confirmed (back-filled)"
+        h.spin_until(lambda: T0 + 11 * PERIOD in h.tracks, what="the flush of the frames held back")
+        assert sorted(h.tracks) == [T0 + k * PERIOD for k in range(12)]
+        _run_frames(h, range(12, 20))  # the stream resumes: the flush above was early
+
+        def reported() -> bool:
+            from msg_adapters.diagnostics import diagnostic_values
+            return any(diagnostic_values(d)[2].get("early_flushes") == "1" and
+                       diagnostic_values(d)[2].get("output_lag_frames") == str(lag) for d in h.diagnostics)
+        h.spin_until(reported, what="diagnostics reporting the early flush")
+
+
+def test_output_lag_zero_publishes_each_frame_at_once(tmp_path: Path) -> None:
+    with claim_domain() as claim, node_process(claim, [*BASE_ARGS, "-p", "output_lag:=0"], tmp_path / "node.log"), \
+            harness(claim) as h:
+        h.wait_ready()
+        for k in range(8):
+            img, boxes = scene_frame(k)
+            h.publish_frame(T0 + k * PERIOD, img, boxes)
+            h.spin_until(lambda: T0 + k * PERIOD in h.tracks, what=f"tracks of frame {k}")
+        assert h.track_ids(T0) == [], "online, min_hits 6: nothing to report in the first frame"
