@@ -4,17 +4,21 @@
 
 For each sequence and each transport (compressed JPEG passthrough, raw bgr8):
 * latency: the bag is played at its recorded rate (25 / 30 Hz) from this process; for every frame the time
-  from publishing its image to receiving its tracks (same process clock) is taken; p50 / p99 and the number of
-  frames without tracks (drops) are reported, beside the frame period;
-* throughput: ``stmot replay --rate 0 --lockstep`` through the node (frames / wall seconds of the playback), and
-  ``stmot track`` on the same sequence in the same run (tracker only and with image decoding); the ratio is the
-  cost of ROS transport.
-The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), reliable QoS and
-calibration off (MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
+  from publishing its image to receiving its tracks (same process clock) is taken; p50 / p99 / max after the
+  first second (the first large samples wait ~150 ms in Fast DDS at start-up; p99 and max with it are reported
+  too) and the number of frames without tracks (drops) are reported, beside the frame period. The probe uses
+  the same Fast DDS profile as the player, and freezes its start-up objects out of the garbage collector as the
+  node does;
+* throughput: ``stmot replay --rate 0 --lockstep`` through the node (frames / wall seconds of the playback),
+  strict and pipelined (``--lockstep-ahead 1``), and ``stmot track`` on the same sequence in the same run
+  (tracker only and with image decoding), medians of 3; the ratio is the cost of ROS transport.
+The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), the ``online``
+preset (a frame's own tracks; the default preset holds them back 5 frames), reliable QoS and calibration off (MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
 """
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import statistics
 import subprocess
@@ -33,6 +37,7 @@ from test.node.harness import node_process  # noqa: E402
 from test.ros_env import claim_domain, rclpy_context, wait_for_publishers, wait_for_subscriptions  # noqa: E402
 
 NS = 1_000_000_000
+WARMUP_S = 1.0  # latency percentiles leave out the first second: Fast DDS delays the first large samples ~150 ms
 
 
 PRESET = "online"  # latency of a frame's own output: the default preset holds each frame back 5 frames
@@ -84,6 +89,8 @@ def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:
         wait_for_publishers(sub, executor=ex, timeout=30)
         from rclpy.serialization import deserialize_message
         stamps = [_stamp(deserialize_message(d, Detection2DArray)) for _, _, d in frames]
+        gc.collect()
+        gc.freeze()  # the probe's own collector must not stall the publishing (the node does the same)
         t0 = time.perf_counter() + 0.2
         for (offset, img, det), stamp in zip(frames, stamps):
             due = t0 + offset / NS
@@ -101,10 +108,14 @@ def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:
         ex.remove_node(node)
         ex.shutdown()
         node.destroy_node()
-    lat = [1000.0 * (received[s] - sent[s]) for s in sent if s in received]
-    return {"frames": len(sent), "drops": len(sent) - len(lat), "period_ms": 1000.0 * period,
+    gc.unfreeze()
+    lat_all = [1000.0 * (received[s] - sent[s]) for s in sent if s in received]
+    warm = {s for (offset, _, _), s in zip(frames, stamps) if offset / NS >= WARMUP_S}
+    lat = [1000.0 * (received[s] - sent[s]) for s in sent if s in received and s in warm]
+    return {"frames": len(sent), "drops": len(sent) - len(lat_all), "period_ms": 1000.0 * period,
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "max_ms": float(np.max(lat))}
+            "max_ms": float(np.max(lat)), "p99_all_ms": float(np.percentile(lat_all, 99)),
+            "max_all_ms": float(np.max(lat_all)), "warmup_frames": len(sent) - len(warm)}
 
 
 def _stamp(msg) -> int:  # type: ignore[no-untyped-def]
@@ -118,22 +129,31 @@ def stmot(*args: str, env: dict[str, str] | None = None) -> subprocess.Completed
     return proc
 
 
-def measure_throughput(bag: Path, seq: Path, transport: str, work: Path) -> dict[str, float]:
+def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats: int = 3) -> dict[str, float]:
+    """Lockstep frames/s through the node, strict (``--lockstep-ahead 0``) and pipelined (1: the next frame is
+    queued at the node while it works), median of ``repeats`` interleaved runs; and ``stmot track``."""
     from stmot_ros.core.config import preset
     from stmot_ros.mot15 import MOTSequence
     from stmot_ros.runner import track_sequence
     image_topic = "/camera/image_raw/compressed" if transport == "compressed" else "/camera/image_raw"
-    summary = work / f"summary-{transport}.json"
+    fps: dict[int, list[float]] = {0: [], 1: []}
     with claim_domain() as claim, node_process(claim, node_args(transport), work / f"node-{transport}.log"):
-        stmot("replay", str(bag), "--rate", "0", "--lockstep", "--topics", image_topic, "/detections",
-              "--wait-for-subscribers", "1", "--wait-topics", image_topic, "/detections", "-q",
-              "--summary-json", str(summary), env=claim.env())
-    rep = json.loads(summary.read_text())
-    ros_fps = rep["frames"] / rep["wall_s"]
-    run = track_sequence(MOTSequence.open(seq), preset(PRESET))
-    return {"replay_lockstep_fps": ros_fps, "track_fps_tracker_only": run.fps,
-            "track_fps_with_decoding": run.frames / run.total_seconds,
-            "ratio_vs_track_with_decoding": ros_fps / (run.frames / run.total_seconds)}
+        for k in range(repeats):
+            for ahead in fps:
+                summary = work / f"summary-{transport}-{ahead}-{k}.json"
+                stmot("replay", str(bag), "--rate", "0", "--lockstep", "--lockstep-ahead", str(ahead),
+                      "--topics", image_topic, "/detections", "--wait-for-subscribers", "1",
+                      "--wait-topics", image_topic, "/detections", "-q", "--summary-json", str(summary),
+                      env=claim.env())
+                rep = json.loads(summary.read_text())
+                fps[ahead].append(rep["frames"] / rep["wall_s"])
+    runs = [track_sequence(MOTSequence.open(seq), preset(PRESET)) for _ in range(repeats)]
+    track_fps = statistics.median(r.frames / r.total_seconds for r in runs)
+    strict, piped = statistics.median(fps[0]), statistics.median(fps[1])
+    return {"replay_lockstep_fps": strict, "replay_lockstep_pipelined_fps": piped,
+            "track_fps_tracker_only": statistics.median(r.fps for r in runs),
+            "track_fps_with_decoding": track_fps, "ratio_vs_track_with_decoding": strict / track_fps,
+            "ratio_pipelined_vs_track_with_decoding": piped / track_fps}
 
 
 def main() -> int:
@@ -142,6 +162,10 @@ def main() -> int:
     ap.add_argument("--seqs", nargs="+", default=["TUD-Stadtmitte", "ADL-Rundle-6"])
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
+    # the probe publishes the images itself: it needs the player's large-segment profile too (without it the 6 MB
+    # raw 1080p frames stall in the default 512 KB segment: p50 185 ms, p99 1.06 s, 61 of 525 dropped)
+    from stmot_ros.replay.fastdds import use_shm_profile
+    use_shm_profile()
     root = args.mot15 or default_mot15()
     results: dict[str, dict[str, object]] = {}
     with tempfile.TemporaryDirectory(prefix="stmot-latency-") as tmp:
@@ -157,9 +181,11 @@ def main() -> int:
                 results[f"{name}/{transport}"] = {**lat, **thr}
                 r = results[f"{name}/{transport}"]
                 print(f"{name:<15} {transport:<10} latency p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms "
-                      f"(period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
-                      f"{r['replay_lockstep_fps']:6.1f} fps vs track {r['track_fps_with_decoding']:6.1f} fps "
-                      f"(ratio {r['ratio_vs_track_with_decoding']:.2f})", flush=True)
+                      f"max {r['max_ms']:6.2f} ms (first second too: p99 {r['p99_all_ms']:6.2f} max "
+                      f"{r['max_all_ms']:6.2f}) (period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
+                      f"{r['replay_lockstep_fps']:6.1f} fps (pipelined {r['replay_lockstep_pipelined_fps']:6.1f}) vs "
+                      f"track {r['track_fps_with_decoding']:6.1f} fps (ratio {r['ratio_vs_track_with_decoding']:.2f}, "
+                      f"pipelined {r['ratio_pipelined_vs_track_with_decoding']:.2f})", flush=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
     return 0

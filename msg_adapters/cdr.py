@@ -26,7 +26,7 @@ _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _F64 = struct.Struct("<d")
 _BBOX = struct.Struct("<5d")
-_POSE_COV = struct.pack("<43d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, *([0.0] * 36))  # identity pose, zero cov
+_POSE_REST = struct.pack("<40d", 0.0, 0.0, 0.0, 1.0, *([0.0] * 36))  # after the position: identity rotation, zero cov
 
 
 class _Buf:
@@ -149,7 +149,8 @@ class Detection2DArrayEncoder:
         self._first_parity = (self._head.size - 4) % 8 // 4
 
     def _layout(self, parity: int, id_len: int) -> tuple[struct.Struct, bytes, int, int]:
-        """(Struct packing sec, nsec, mid, score, pose_cov, cx, cy, theta, w, h, id length, id bytes and the
+        """(Struct packing sec, nsec, mid, score, position x y z, the rest of pose and covariance, cx, cy, theta,
+        w, h, id length, id bytes and the
         padding before the next Detection2D; the constant middle bytes; the parity of the next Detection2D;
         that padding's length) for a Detection2D starting at an offset = 4 * parity mod 8."""
         start = 4 * parity
@@ -161,15 +162,17 @@ class Detection2DArrayEncoder:
         w.string(self._class)             # hypothesis.class_id
         w.align(8)                        # hypothesis.score is a float64
         mid = bytes(w.b[head:])
-        pos = len(w.b) + 8 + len(_POSE_COV) + _BBOX.size + 4 + id_len + 1  # ... score, pose, bbox, id
+        pos = len(w.b) + 8 + 24 + len(_POSE_REST) + _BBOX.size + 4 + id_len + 1  # score, pose, bbox, id
         pad = -pos % 4                    # the next Detection2D starts 4-aligned
-        fmt = f"<iI{len(mid)}sd{len(_POSE_COV)}s5dI{id_len + 1}s{pad}x"
+        fmt = f"<iI{len(mid)}sd3d{len(_POSE_REST)}s5dI{id_len + 1}s{pad}x"
         return struct.Struct(fmt), mid, ((pos + pad) % 8) // 4, pad
 
     def encode(self, stamp_ns: int, boxes_tlwh: np.ndarray | Sequence[Sequence[float]],
                scores: np.ndarray | Sequence[float], ids: Sequence[str | int] | None = None, *,
-               validate: bool = True) -> bytes:
+               validate: bool = True, positions: Sequence[Sequence[float] | None] | None = None) -> bytes:
         """The CDR bytes of a Detection2DArray of N tlwh boxes (px), scores and ids (``""`` when None).
+        ``positions`` (one (x, y) in metres or None per box) sets ``results[0].pose.pose.position`` (z = 0), as
+        :func:`~msg_adapters.vision.track_array` does.
         ``validate=False`` skips :func:`~msg_adapters.vision.check_rows` for rows already checked (finite,
         positive sizes, matching lengths), such as those ``read_mot_file`` returns; ids may then also be
         UTF-8 ``bytes``."""
@@ -182,17 +185,21 @@ class Detection2DArrayEncoder:
         frame = self._frame
         parts = [self._head.pack(CDR_LE, sec, nanosec, len(frame) + 1, frame, len(boxes))]
         parity = self._first_parity
-        structs, layout, pose_cov = self._structs, self._layout, _POSE_COV
+        structs, layout, rest = self._structs, self._layout, _POSE_REST
         box_list = boxes.tolist() if isinstance(boxes, np.ndarray) else boxes
         score_list = sc.tolist() if isinstance(sc, np.ndarray) else sc
-        for (x, y, bw, bh), s, ident in zip(box_list, score_list, id_strs):
+        if positions is not None and len(positions) != len(box_list):
+            raise AdapterError(f"{len(positions)} positions for {len(box_list)} boxes")
+        places = [(0.0, 0.0) if p is None else (float(p[0]), float(p[1]))
+                  for p in (positions if positions is not None else [None] * len(box_list))]
+        for (x, y, bw, bh), s, ident, (px, py) in zip(box_list, score_list, id_strs, places):
             idb = ident if type(ident) is bytes else _text(ident, "id") if ident else b""
             key = (parity, len(idb))
             entry = structs.get(key)
             if entry is None:
                 entry = structs[key] = layout(*key)
             st, mid, parity, pad = entry
-            parts.append(st.pack(sec, nanosec, mid, s, pose_cov, x + bw / 2.0, y + bh / 2.0, 0.0, bw, bh,
+            parts.append(st.pack(sec, nanosec, mid, s, px, py, 0.0, rest, x + bw / 2.0, y + bh / 2.0, 0.0, bw, bh,
                                  len(idb) + 1, idb))
         if len(parts) > 1 and pad:
             parts[-1] = parts[-1][:-pad]  # no padding after the last Detection2D

@@ -89,7 +89,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         node = subprocess.Popen(node_cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         try:
             _say("3/5 replaying the bag through the node over DDS (lockstep), recording /tracks")
-            report = play(bag, PlayOptions(rate=0.0, lockstep=True, lockstep_lag=lag, record=rec,
+            report = play(bag, PlayOptions(rate=0.0, lockstep=True, lockstep_ahead=lag, record=rec,
                                            record_topics=("/tracks",),
                                            overwrite=True, wait_for_subscribers=1, progress=True,
                                            wait_topics=("/camera/image_raw/compressed", "/detections"),

@@ -63,7 +63,7 @@ def _rows(path: Path) -> np.ndarray:
 def test_transport_changes_nothing(campus: tuple[Path, Path, Path], tmp_path: Path, mode: str) -> None:
     seq, bag, offline = campus
     # the default preset holds each frame back output_lag frames: lockstep waits for frame k-lag before k+1
-    extra = ("--lockstep", "--lockstep-lag", str(preset("default").output_lag)) if mode == "lockstep" else ()
+    extra = ("--lockstep", "--lockstep-ahead", str(preset("default").output_lag)) if mode == "lockstep" else ()
     results = _replay_through_node(bag, tmp_path, "0" if mode == "lockstep" else "1", *extra)
     online, ref = _rows(results / "TUD-Campus.txt"), _rows(offline / "TUD-Campus.txt")
     assert online.shape == ref.shape, f"{len(online)} rows through the node vs {len(ref)} offline"

@@ -22,10 +22,10 @@ stops the node: it is counted, reported in /diagnostics and logged (throttled).
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import sys
 import time
-from pathlib import Path
 from typing import Any, NamedTuple, Sequence
 
 import cv2
@@ -38,6 +38,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from msg_adapters.camera import camera_info_calibration
+from msg_adapters.cdr import Detection2DArrayEncoder
 from msg_adapters.common import header_ns
 from msg_adapters.diagnostics import diagnostic_array
 from msg_adapters.errors import AdapterError
@@ -93,6 +94,7 @@ class StmotNode(Node):
         self._mount: tuple[float, float, float, float] | None = None  # (x, y, height, pitch) from /tf_static
         self._last_frame_ns: int | None = None
         self._published_ids: set[int] = set()
+        self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -277,6 +279,22 @@ class StmotNode(Node):
         for done, outputs in self._lagged.flush():
             self._publish(done, outputs)
 
+    def _tracks_cdr(self, stamp_ns: int, frame_id: str, boxes: np.ndarray, scores: list[float], ids: list[int],
+                    positions: list[Any]) -> bytes | Any:
+        """The tracks message, serialized by the direct encoder (a tenth of the cost of building it in Python);
+        the built message when the encoder cannot take the frame or class id."""
+        key = (frame_id, self.settings.class_id)
+        try:
+            enc = self._encoders.get(key)
+            if enc is None:
+                if len(self._encoders) > 16:  # frame ids change rarely: keep a few
+                    self._encoders.clear()
+                enc = self._encoders[key] = Detection2DArrayEncoder(*key)
+            return enc.encode(stamp_ns, boxes, scores, ids, positions=positions)
+        except AdapterError:
+            return track_array(self._factory, stamp_ns, frame_id, boxes, scores, ids, self.settings.class_id,
+                               positions)
+
     def _publish(self, frame: _Frame, outputs: Sequence[Any]) -> None:
         stamp_ns, frame_id, image = frame
         lag = self.get_clock().now().nanoseconds - stamp_ns
@@ -287,8 +305,7 @@ class StmotNode(Node):
         scores = [o.score for o in outputs]
         ids = [o.track_id for o in outputs]
         positions = [o.world_xy for o in outputs]
-        msg = track_array(f, stamp_ns, frame_id, boxes, scores, ids, self.settings.class_id, positions)
-        self._pub_tracks.publish(msg)
+        self._pub_tracks.publish(self._tracks_cdr(stamp_ns, frame_id, boxes, scores, ids, positions))
         live = {t.track_id for t in self.tracker.live_tracks()} | self._lagged.pending_ids()
         if self.settings.publish_markers:
             placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]
@@ -387,9 +404,11 @@ def annotate(image: np.ndarray, outputs: Sequence[Any]) -> np.ndarray:
 
 def default_dds_profile() -> None:
     """Use the shipped Fast DDS profile (large shared-memory segment) unless the user chose one."""
-    profile = Path(__file__).resolve().parents[2] / "config" / "fastdds_shm.xml"
-    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ and profile.is_file():
-        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+    from stmot_ros.replay.fastdds import use_shm_profile
+    try:
+        use_shm_profile()
+    except StmotError as e:  # an installed copy without the profile: Fast DDS defaults, said once
+        print(f"stmot_node: warning: {e}; using the Fast DDS defaults", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -401,6 +420,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     node: StmotNode | None = None
     try:
         node = StmotNode()
+        # everything made at start-up (modules, message classes, the node) lives as long as the process: keep it out
+        # of the cyclic collector, whose full passes over it stalled frames by 20-70 ms (benchmarks/node_latency.py)
+        gc.collect()
+        gc.freeze()
         rclpy.spin(node)
     except ConfigError as e:
         print(f"stmot_node: error: {e}", file=sys.stderr)

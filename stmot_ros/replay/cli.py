@@ -64,9 +64,9 @@ def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="type of the output topic (default: as its publishers announce it)")
     g.add_argument("--lockstep-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="longest wait for one frame's output")
-    g.add_argument("--lockstep-lag", type=int, default=0, metavar="N",
-                   help="the node publishes a frame's output N frames later (its output_lag, 5 in the default "
-                        "preset): wait for frame k-N before frame k+1; the last N come when the node flushes")
+    g.add_argument("--lockstep-ahead", type=int, default=0, metavar="N",
+                   help="publish up to N frames beyond the last frame whose output arrived: at least the node's "
+                        "output_lag (5 in the default preset); one more pipelines (default 0: strict lockstep)")
     g = p.add_argument_group("matching")
     g.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                    help="before publishing, wait until each played topic (or each of --wait-topics) has N "
@@ -117,7 +117,7 @@ def options_from_args(args: argparse.Namespace) -> Any:
         wait_timeout=args.wait_timeout, window=args.window, ack_timeout=args.ack_timeout,
         lockstep=args.lockstep, lockstep_topic=args.lockstep_topic, lockstep_output=args.lockstep_output,
         lockstep_output_type=args.lockstep_output_type, lockstep_timeout=args.lockstep_timeout,
-        lockstep_lag=args.lockstep_lag,
+        lockstep_ahead=args.lockstep_ahead,
         record=args.record, record_topics=tuple(args.record_topics), record_log_time=args.record_log_time,
         record_idle=args.record_idle, overwrite=args.overwrite, progress=bool(progress) and not args.quiet,
         skip_unknown_types=args.skip_unknown_types, shm_profile=not args.no_shm_profile)

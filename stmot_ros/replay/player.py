@@ -22,11 +22,14 @@ messages can wait that long (the player warns once when an acknowledgement takes
 **Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
 ``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
 bag has). Before the first message of a frame goes out, the player waits until a message with the header
-stamp of each earlier frame (but the ``lockstep_lag`` newest, for a node that holds its output back) has arrived
-on ``lockstep_output`` (default ``/tracks``), at most
+stamp of each earlier frame but the ``lockstep_ahead`` newest has arrived on ``lockstep_output`` (default
+``/tracks``), at most
 ``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
-reliable as for ``rate == 0``. Messages without a header, or with a stamp of no frame, go out in order
-without waiting. With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
+reliable as for ``rate == 0``. A frame's messages skip the acknowledgement window (its output confirms them;
+the history holds the ``lockstep_ahead + 1`` frames in flight); messages without a header, or with a stamp of no
+frame, go out in order through the window, without waiting for outputs. ``lockstep_ahead`` must be at least the node's output lag (5 in its default preset;
+fewer stalls each frame until the node's flush timeout); one more keeps the next frame queued at the node while
+it works on the current one (pipelined, still lossless and in order). With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
 
 **Clock.** With ``clock_hz``, ``/clock`` (rosgraph_msgs/Clock, best effort, keep last 1 as ``ros2 bag play``)
 carries the playback time (the bag's log time): at ``clock_hz`` when ``rate > 0`` (also when the playback
@@ -93,7 +96,7 @@ class PlayOptions:
     lockstep_output: str = "/tracks"
     lockstep_output_type: str | None = None  # default: the type its publishers announce
     lockstep_timeout: float = 10.0
-    lockstep_lag: int = 0               # frames the node holds its output back (its output_lag)
+    lockstep_ahead: int = 0             # frames published beyond the outputs received: >= the node's output_lag
     record: Path | None = None
     record_topics: tuple[str, ...] = ()
     record_log_time: Literal["receive", "header"] = "receive"
@@ -113,7 +116,7 @@ class PlayOptions:
             (self.wait_for_subscribers >= 0, f"wait for {self.wait_for_subscribers} subscribers: must be >= 0"),
             (self.window >= 1, f"in-flight window {self.window} must be >= 1"),
             (min(self.wait_timeout, self.ack_timeout, self.lockstep_timeout) > 0, "timeouts must be > 0"),
-            (self.lockstep_lag >= 0, f"lockstep lag {self.lockstep_lag} must be >= 0"),
+            (self.lockstep_ahead >= 0, f"lockstep ahead {self.lockstep_ahead} must be >= 0"),
             (self.record_idle >= 0, f"record idle time {self.record_idle} s must be >= 0"),
             (self.max_loops is None or self.max_loops >= 1, f"max loops {self.max_loops} must be >= 1"),
             (self.record is None or bool(self.record_topics), "record: no topics to record (--record-topics)"),
@@ -274,7 +277,9 @@ class _Player:
     def _create_endpoints(self) -> None:
         node = self.session.node
         for t in self.topics:
-            qos = lossless(t.qos, self.opt.window) if self.opt.lossless else t.qos
+            # lockstep keeps up to lockstep_ahead + 1 frames unconfirmed: the history must hold them
+            depth = max(self.opt.window, self.opt.lockstep_ahead + 2 if self.opt.lockstep else 0)
+            qos = lossless(t.qos, depth) if self.opt.lossless else t.qos
             try:
                 self.pubs[t.out] = node.create_publisher(t.cls, t.out, qos)
             except Exception as exc:
@@ -386,23 +391,27 @@ class _Player:
             self.report.frames += 1
         return True
 
-    def _lockstep_gate(self, t: PlayedTopic, raw: bytes) -> bool | None:
-        """Before publishing ``raw``: start its frame (waiting for earlier ones). None: stopped."""
+    def _lockstep_gate(self, t: PlayedTopic, raw: bytes) -> tuple[bool, bool] | None:
+        """Before publishing ``raw``: start its frame (waiting for earlier ones).
+
+        Returns (waited, framed): whether it waited, and whether ``raw`` belongs to a frame (its delivery is then
+        confirmed by the frame's output, so it needs no acknowledgement window). None: stopped.
+        """
         if not t.header:
-            return False
+            return False, False
         stamp = header_stamp(raw)
         k = self.lock.frames.get(stamp)
         if k is None:
-            return False
+            return False, False
         waited = False
         if k > self.lock.highest:
             if self.lock.pending:
-                if not self._wait_frames_before(k - self.opt.lockstep_lag):
+                if not self._wait_frames_before(k - self.opt.lockstep_ahead):
                     return None
                 waited = True
             self.lock.highest = k
         self.lock.pending.setdefault(stamp, k)
-        return waited
+        return waited, True
 
     def _tick_clock(self, anchor: list[float], now: float) -> float:
         """Publish /clock if a tick is due (``rate > 0``); returns the monotonic time of the next tick."""
@@ -458,10 +467,12 @@ class _Player:
                 self._sleep_until(anchor[0] + (t_ns - anchor[1]) / rate / 1e9, anchor)
                 if self.stop.is_set():
                     return False
+            framed = False
             if self.lock is not None:
-                waited = self._lockstep_gate(topic, raw)
-                if waited is None:
+                gate = self._lockstep_gate(topic, raw)
+                if gate is None:
                     return False
+                waited, framed = gate
                 if waited and rate > 0:  # the wait pauses the playback clock
                     anchor[0], anchor[1] = time.monotonic(), float(t_ns)
             if rate == 0 and opt.clock_hz is not None and t_ns > last_clock_ns:
@@ -472,7 +483,7 @@ class _Player:
             self.pubs[topic.out].publish(raw)
             self.report.published[topic.out] += 1
             span[1] = t_ns
-            if opt.lossless:
+            if opt.lossless and not framed:  # a frame's messages are confirmed by its output instead
                 self.inflight[topic.out] += 1
                 if self.inflight[topic.out] >= opt.window:
                     self._wait_acked(topic.out)

@@ -32,6 +32,22 @@ def test_detection_arrays_byte_identical(frame_id: str, class_id: str) -> None:
             assert enc.encode(STAMP, boxes, scores, fast_ids, validate=False) == want
 
 
+def test_track_arrays_with_world_positions_byte_identical() -> None:
+    from msg_adapters.vision import track_array
+    f, store = RosbagsFactory(), typestore()
+    rng = np.random.default_rng(5)
+    enc = cdr.Detection2DArrayEncoder("camera", "car")
+    for n in (0, 1, 4):
+        boxes, scores = rng.uniform(1, 500, (n, 4)), rng.uniform(0, 1, n)
+        ids = [int(i) for i in rng.integers(1, 100000, n)]
+        positions = [None if rng.random() < 0.3 else rng.uniform(-50, 50, 2) for _ in range(n)]
+        want = bytes(store.serialize_cdr(track_array(f, STAMP, "camera", boxes, scores, ids, "car", positions),
+                                         DETECTION_ARRAY))
+        assert enc.encode(STAMP, boxes, scores, ids, positions=positions) == want
+    with pytest.raises(AdapterError, match="positions"):
+        enc.encode(STAMP, np.ones((2, 4)), [1.0, 1.0], positions=[None])
+
+
 def test_images_byte_identical() -> None:
     f, store = RosbagsFactory(), typestore()
     data = bytes(range(256)) * 5 + b"\xff\xd9"
