@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -137,8 +138,10 @@ def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats
     from stmot_ros.runner import track_sequence
     image_topic = "/camera/image_raw/compressed" if transport == "compressed" else "/camera/image_raw"
     fps: dict[int, list[float]] = {0: [], 1: []}
+    runs = []
     with claim_domain() as claim, node_process(claim, node_args(transport), work / f"node-{transport}.log"):
-        for k in range(repeats):
+        for k in range(repeats):  # interleaved, so that drifts in machine speed hit both sides alike
+            runs.append(track_sequence(MOTSequence.open(seq), preset(PRESET)))
             for ahead in fps:
                 summary = work / f"summary-{transport}-{ahead}-{k}.json"
                 stmot("replay", str(bag), "--rate", "0", "--lockstep", "--lockstep-ahead", str(ahead),
@@ -147,7 +150,6 @@ def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats
                       env=claim.env())
                 rep = json.loads(summary.read_text())
                 fps[ahead].append(rep["frames"] / rep["wall_s"])
-    runs = [track_sequence(MOTSequence.open(seq), preset(PRESET)) for _ in range(repeats)]
     track_fps = statistics.median(r.frames / r.total_seconds for r in runs)
     strict, piped = statistics.median(fps[0]), statistics.median(fps[1])
     return {"replay_lockstep_fps": strict, "replay_lockstep_pipelined_fps": piped,
@@ -175,6 +177,7 @@ def main() -> int:
             for transport in ("compressed", "raw"):
                 out = work / transport
                 stmot("convert", str(seq), "-o", str(out), "-q", *(["--raw"] if transport == "raw" else []))
+                os.sync()  # the raw 1080p bag is 3.2 GB: its write-back must not run during the measurement
                 bag = out / name
                 lat = measure_latency(bag, transport, work / f"{name}-{transport}-lat.log")
                 thr = measure_throughput(bag, seq, transport, work)

@@ -4,7 +4,7 @@
   * Participant: a 64 MB shared-memory segment, so that camera images (0.9 MB for 640x480 bgr8, 6.2 MB for
     1920x1080) pass through shared memory without waiting for the default 512 KB segment to drain. UDPv4 stays
     for discovery and for other hosts.
-  * Data writers: a reliable writer announces what it has sent (heartbeat) every 20 ms instead of every 3 s, so
+  * Data writers: a reliable writer announces what it has sent (heartbeat) every 5 ms instead of every 3 s, so
     that subscribers acknowledge promptly. `stmot replay` at rate 0 and in lockstep waits for these
     acknowledgements (wait_for_all_acked every few messages); with the default period a window of small
     messages can wait up to 3 s. Heartbeats go out only while a writer has unacknowledged messages.
@@ -30,7 +30,7 @@
       <times>
         <heartbeatPeriod>
           <sec>0</sec>
-          <nanosec>20000000</nanosec>
+          <nanosec>5000000</nanosec>
         </heartbeatPeriod>
       </times>
     </data_writer>

@@ -5,7 +5,7 @@ Steps (each with a progress line): generate the default synthetic scenario (``st
 replay the bag through it over real DDS in lockstep while recording ``/tracks``; export and score the recorded
 tracks against the ground truth within the safe distance; print the metric table; write an annotated video
 (boxes, ids, trails, and a bird's-eye inset with the safe-distance circle) and a PNG plot (live tracks and the
-per-frame lockstep cycle time). DDS stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a
+per-frame latency, from a frame's image being published to its tracks being received). DDS stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a
 domain of its own unless ``ROS_DOMAIN_ID`` is set.
 """
 from __future__ import annotations
@@ -112,24 +112,33 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
     rows = read_mot_file(results / f"{seq.info.name}.txt", "results", seq.info.length)
     ev = evaluate({seq.info.name: (gt, seq.info.length)}, {seq.info.name: rows})
     print(ev.table(), flush=True)
-    (out / "metrics.json").write_text(json.dumps(ev.to_json(), indent=2) + "\n")
+    latency = _latencies(rec, report.frame_sent_ns)
+    lat = {"frames": int(len(latency))}
+    if len(latency):
+        lat.update(p50=float(np.percentile(latency, 50)), p99=float(np.percentile(latency, 99)),
+                   max=float(np.max(latency)))
+        _say(f"latency per frame (image published -> tracks received): p50 {lat['p50']:.1f} ms, "
+             f"p99 {lat['p99']:.1f} ms, max {lat['max']:.1f} ms")
+    (out / "metrics.json").write_text(json.dumps({**ev.to_json(), "latency_ms": lat}, indent=2) + "\n")
     _say("5/5 writing the video and the plot")
-    cycle = _cycle_times(rec)
     if opts.video:
         _video(seq, rows, out / "demo.mp4")
-    _plot(rows, seq.info.length, cycle, out / "demo.png")
+    _plot(rows, seq.info.length, latency, out / "demo.png")
     _say(f"done in {time.monotonic() - t_start:.0f} s ({report.frames} frames through the node): "
          f"{out}/ has {bag.name}/ (input bag), recorded/ (tracks bag), results/, metrics.json, "
          f"{'demo.mp4, ' if opts.video else ''}demo.png, node.log")
     return ev.combined
 
 
-def _cycle_times(rec: Path) -> np.ndarray:
-    """Per-frame lockstep cycle (ms): receive-time differences of consecutive /tracks messages."""
+def _latencies(rec: Path, sent_ns: dict[tuple[int, int], int]) -> np.ndarray:
+    """Per-frame latency (ms) in frame order: the receive log time of each recorded /tracks message minus the
+    system time at which the player published its frame's first message."""
     from rosbags.rosbag2 import Reader
+
+    from stmot_ros.replay.msgtypes import header_stamp
     with Reader(rec) as reader:
-        times = [t for _, t, _ in reader.messages()]
-    return np.diff(np.array(times, dtype=np.float64)) / 1e6 if len(times) > 1 else np.zeros(0)
+        got = {header_stamp(raw): t for _, t, raw in reader.messages()}
+    return np.array([(got[k] - sent_ns[k]) / 1e6 for k in sorted(sent_ns) if k in got], dtype=np.float64)
 
 
 def _colour(track_id: int) -> tuple[int, int, int]:
@@ -181,13 +190,13 @@ def _video(seq, rows: np.ndarray, path: Path) -> None:  # type: ignore[no-untype
     writer.release()
 
 
-def _plot(rows: np.ndarray, frames: int, cycle_ms: np.ndarray, path: Path) -> None:
-    """Two panels drawn with OpenCV: live tracks per frame, and the lockstep cycle time per frame (ms)."""
+def _plot(rows: np.ndarray, frames: int, latency_ms: np.ndarray, path: Path) -> None:
+    """Two panels drawn with OpenCV: live tracks per frame, and the latency per frame (ms)."""
     W, H, pad = 900, 520, 50
     img = np.full((H, W, 3), 255, np.uint8)
     live = np.bincount(rows[:, 0].astype(int), minlength=frames + 1)[1:] if len(rows) else np.zeros(frames)
     panels = [("live tracks per frame", live.astype(float), (40, 120, 220)),
-              ("lockstep cycle per frame (ms)", cycle_ms, (40, 160, 60))]
+              ("latency per frame (ms): image published -> tracks received", latency_ms, (40, 160, 60))]
     ph = (H - 3 * pad) // 2
     for i, (title, values, col) in enumerate(panels):
         top = pad + i * (ph + pad)
@@ -198,6 +207,8 @@ def _plot(rows: np.ndarray, frames: int, cycle_ms: np.ndarray, path: Path) -> No
             xs = pad + np.arange(len(values)) * (W - 2 * pad) / max(len(values) - 1, 1)
             ys = top + ph - values / vmax * (ph - 10)
             cv2.polylines(img, [np.stack([xs, ys], 1).astype(np.int32)], False, col, 2)
-            cv2.putText(img, f"max {vmax:.1f}", (W - pad - 110, top + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                        (80, 80, 80), 1)
+            label = f"max {vmax:.1f}" if i == 0 else \
+                f"p50 {np.percentile(values, 50):.1f}  p99 {np.percentile(values, 99):.1f}  max {vmax:.1f}"
+            (tw, _), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+            cv2.putText(img, label, (W - pad - tw - 8, top + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (80, 80, 80), 1)
     cv2.imwrite(str(path), img)

@@ -46,8 +46,10 @@ def test_bad_odometry_names_file_and_line(tmp_path: Path) -> None:
 
 
 def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> None:
-    """Noise off: a pedestrian's detection is eliminated exactly when the object is beyond the safe distance
-    (outside a 2 % band around the circle, where eqs. 2-3's foot-point error can decide either way)."""
+    """Noise off: a detection is eliminated exactly when its object is beyond the safe distance. A pedestrian's
+    distance is its footprint centre's (placed within 4 cm at 40-60 m: band 0.1 m, the 2-decimal rounding of
+    det.txt); a car's is its footprint point nearest to the vehicle, where the box's foot row lies (eqs. 2-3 place
+    it within 0.41 m at 40-60 m, the azimuth of the box centre not being that of the point: band 1 m)."""
     import json
 
     import numpy as np
@@ -61,7 +63,8 @@ def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> 
     side = load_sidecar(mot, scene["fps"])
     assert side is not None
     det = np.loadtxt(mot / "det" / "det.txt", delimiter=",", ndmin=2)
-    checked = 0
+    checked = {"pedestrian": 0, "car": 0}
+    crossed = {"pedestrian": 0, "car": 0}
     for fr in scene["frames"]:
         d = det[det[:, 0] == fr["frame"]]
         if not len(d):
@@ -73,13 +76,19 @@ def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> 
         iou = iou_matrix(d[:, 2:6], boxes)
         for i in range(len(d)):
             j = int(np.argmax(iou[i]))
-            true = fr["distance"][j]
+            car = fr["classes"][j] == "car"
+            near = fr["near"][j]
+            true = float(np.hypot(near[0] - fr["ego"][0], near[1] - fr["ego"][1])) if car else fr["distance"][j]
             bottom = boxes[j, 1] + boxes[j, 3]
-            if fr["classes"][j] != "pedestrian" or iou[i, j] < 0.99 or abs(true - 50.0) < 1.0 or bottom > 359:
+            if iou[i, j] < 0.99 or abs(true - 50.0) < (1.0 if car else 0.1) or bottom > 359 \
+                    or fr["box"][j] != fr["box_full"][j]:
                 continue
-            assert kept[i] == (true <= 50.0), (fr["frame"], true, dist[i])
-            checked += 1
-    assert checked > 100
+            assert kept[i] == (true <= 50.0), (fr["frame"], fr["classes"][j], true, dist[i])
+            checked[fr["classes"][j]] += 1
+            crossed[fr["classes"][j]] += abs(true - 50.0) < 5.0
+    print("checked", checked, "within 5 m of the circle", crossed)
+    assert checked["pedestrian"] > 100 and checked["car"] > 20, checked
+    assert crossed["pedestrian"] > 5 and crossed["car"] > 2, crossed  # decided close to the circle too
 
 
 def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> None:

@@ -15,7 +15,8 @@ published (counted as ``early_flushes`` when the stream then resumes: those fram
 
 Each detection array is paired with the image of the same stamp (or within ``sync_slop``) by
 :class:`~stmot_ros.node.sync.StampSynchronizer`; odometry goes into a bounded pose buffer and the ego pose at
-the image stamp is interpolated (paper eq. 1). Frames are processed in stamp order in the subscription
+the image stamp is interpolated (paper eq. 1); a frame waits up to ``odom_wait`` s for the odometry sample
+after its stamp, so that the pose is interpolated between the two samples around it, not extrapolated. Frames are processed in stamp order in the subscription
 callbacks (single-threaded executor). Message layouts are handled by ``msg_adapters`` only. Bad input never
 stops the node: it is counted, reported in /diagnostics and logged (throttled).
 """
@@ -26,6 +27,7 @@ import gc
 import os
 import sys
 import time
+from collections import deque
 from typing import Any, NamedTuple, Sequence
 
 import cv2
@@ -95,6 +97,7 @@ class StmotNode(Node):
         self._last_frame_ns: int | None = None
         self._published_ids: set[int] = set()
         self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
+        self._waiting: deque[tuple[int, Any, Any, float]] = deque()  # paired frames waiting for odometry
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -128,7 +131,7 @@ class StmotNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._diag_timer = self.create_timer(s.diagnostics_period, self._diagnostics,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._flush_timer = self.create_timer(FLUSH_POLL_S, self._flush_if_idle,
+        self._flush_timer = self.create_timer(min(FLUSH_POLL_S, max(s.odom_wait / 4, 0.005)), self._flush_if_idle,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"tracking {image_topic}{'/compressed' if s.image_transport == 'compressed' else ''} + "
@@ -158,8 +161,27 @@ class StmotNode(Node):
             else:
                 self._restart = (max(newest, stamp), until)
         pairs = self._sync.add_image(stamp, msg) if is_image else self._sync.add_detections(stamp, msg)
+        deadline = time.monotonic() + self.settings.odom_wait
         for stamp_ns, image_msg, det_msg in pairs:
+            self._waiting.append((stamp_ns, image_msg, det_msg, deadline))
+        self._release()
+
+    def _release(self, force: bool = False) -> None:
+        """Process the paired frames in stamp order, each once the odometry has reached its stamp (so that eq. 1
+        interpolates), its ``odom_wait`` is over, or calibration cannot apply anyway."""
+        while self._waiting:
+            stamp_ns, image_msg, det_msg, deadline = self._waiting[0]
+            if not force and len(self._waiting) <= self.settings.sync_queue and self._needs_odom(stamp_ns):
+                if time.monotonic() < deadline:
+                    return
+                self.stats.odom_timeouts += 1
+            self._waiting.popleft()
             self._process(stamp_ns, image_msg, det_msg)
+
+    def _needs_odom(self, stamp_ns: int) -> bool:
+        span = self._poses.span
+        return (self.settings.calibrate and self.settings.odom_wait > 0 and self._camera is not None
+                and span is not None and span[1] < stamp_ns / NS)
 
     def _on_camera_info(self, msg: Any) -> None:
         self.stats.tick("camera_info", time.monotonic())
@@ -211,6 +233,8 @@ class StmotNode(Node):
             self._warn("odom", f"odometry rejected: {e}")
             return
         self._odom_frame = str(msg.header.frame_id) or "odom"
+        if self._waiting:
+            self._release()
 
     # ------------------------------------------------------------------ one frame
     def _process(self, stamp_ns: int, image_msg: Any, det_msg: Any) -> None:
@@ -270,6 +294,8 @@ class StmotNode(Node):
 
     # ------------------------------------------------------------------ outputs
     def _flush_if_idle(self) -> None:
+        if self._waiting:
+            self._release()
         if len(self._lagged) and time.monotonic() - self._last_frame_wall > self.settings.flush_timeout:
             self.flush()
             self._flushed = True
@@ -346,6 +372,7 @@ class StmotNode(Node):
                       unpaired_images=sc.unpaired_images, unpaired_detections=sc.unpaired_detections,
                       late=sc.late, overflow=sc.overflow, resets=st.resets,
                       output_lag_frames=self._lagged.lag, early_flushes=st.early_flushes,
+                      odom_wait_timeouts=st.odom_timeouts,
                       calibrated=self._camera is not None and len(self._poses) > 0)
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
         level, message = self._health(values)
@@ -375,7 +402,8 @@ class StmotNode(Node):
 
     def _reset(self, reason: str, restart_stamp: int) -> None:
         self._restart = (restart_stamp, time.monotonic() + RESTART_GRACE_S)
-        self.flush()  # the frames held back belong to the stream before the restart
+        self._release(force=True)  # the frames waiting and held back belong to the stream before the restart
+        self.flush()
         self.tracker.reset()
         self._sync.reset()
         self._poses.clear()

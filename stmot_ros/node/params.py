@@ -34,6 +34,7 @@ class NodeSettings:
     camera_pitch: float = 0.0
     odom_buffer: float = 10.0
     max_odom_gap: float = 0.5
+    odom_wait: float = 0.1
     publish_markers: bool = True
     publish_debug_image: bool = False
     diagnostics_period: float = 1.0
@@ -61,6 +62,9 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "odom_buffer": FieldSpec("Seconds of odometry kept for interpolating the ego pose (eq. 1).", 0.1, 600.0),
     "max_odom_gap": FieldSpec("Largest odometry gap (s) interpolated across; beyond it calibration is skipped "
                               "for the frame.", 0.001, 60.0),
+    "odom_wait": FieldSpec("With calibration: a frame waits at most this long (s, wall time) for an odometry sample "
+                           "at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated; "
+                           "0 never waits.", 0.0, 5.0),
     "publish_markers": FieldSpec("Publish tracks/markers (MarkerArray in the odom frame) when calibrated."),
     "publish_debug_image": FieldSpec("Publish tracks/image, the input image annotated with the tracks."),
     "diagnostics_period": FieldSpec("Period of /diagnostics (s).", 0.05, 60.0),

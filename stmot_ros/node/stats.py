@@ -59,6 +59,7 @@ class NodeStats:
     dropped: dict[str, int] = field(default_factory=dict)
     resets: int = 0
     early_flushes: int = 0
+    odom_timeouts: int = 0
 
     def tick(self, topic: str, now: float) -> None:
         self.rates.setdefault(topic, RateMeter()).tick(now)

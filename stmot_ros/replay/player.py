@@ -16,7 +16,7 @@ messages per topic are ever in flight. An acknowledged message sits in the subsc
 only if the subscriber's own history (keep last N) overflows before its callback takes it, i.e. a subscriber
 with depth >= 2 * window that keeps up with its input loses nothing. A slower pipeline should use lockstep.
 Subscribers acknowledge when the writer announces its data (a heartbeat): the SHM profile
-(``config/fastdds_shm.xml``) sets a 20 ms heartbeat period; with Fast DDS's default of 3 s a window of small
+(``config/fastdds_shm.xml``) sets a 5 ms heartbeat period; with Fast DDS's default of 3 s a window of small
 messages can wait that long (the player warns once when an acknowledgement takes over a second).
 
 **Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
@@ -148,6 +148,9 @@ class PlayReport:
     clock_published: int = 0
     interrupted: bool = False
     skipped: dict[str, str] = field(default_factory=dict)   # topic -> why it was not played
+    # lockstep: header stamp (sec, nanosec) of each frame -> system time (ns) its first message was published,
+    # the clock of a recording's receive log times (so that latency = log time - this)
+    frame_sent_ns: dict[tuple[int, int], int] = field(default_factory=dict)
 
     @property
     def rtf(self) -> float:
@@ -192,6 +195,7 @@ class _Lockstep:
         self.seen: set[Stamp] = set()
         self.pending: dict[Stamp, int] = {}   # started frames whose output has not been waited for
         self.highest = -1                     # highest frame index started
+        self.reset_count = 0                  # passes completed (loops)
         self.subscription: Any = None
 
     def on_output(self, raw: bytes) -> None:
@@ -205,6 +209,7 @@ class _Lockstep:
             self.seen.clear()
         self.pending.clear()
         self.highest = -1
+        self.reset_count += 1
 
 
 class _Player:
@@ -363,7 +368,7 @@ class _Player:
                 self.warned_slow_ack = True
                 print(f"stmot replay: warning: acknowledgements on {out} take over {SLOW_ACK} s: a subscriber is "
                       f"slow, or the Fast DDS writers announce their data only every 3 s (the default heartbeat "
-                      f"period; config/fastdds_shm.xml sets 20 ms, FASTRTPS_DEFAULT_PROFILES_FILE="
+                      f"period; config/fastdds_shm.xml sets 5 ms, FASTRTPS_DEFAULT_PROFILES_FILE="
                       f"{os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', '')!r})", file=sys.stderr, flush=True)
         self.inflight[out] = 0
 
@@ -480,6 +485,8 @@ class _Player:
                 last_clock_ns = t_ns
             if rate > 0 and opt.clock_hz is not None:  # also when behind schedule (no sleep in between)
                 self._tick_clock(anchor, time.monotonic())
+            if framed and self.lock.reset_count == 0:
+                self.report.frame_sent_ns.setdefault(header_stamp(raw), time.time_ns())
             self.pubs[topic.out].publish(raw)
             self.report.published[topic.out] += 1
             span[1] = t_ns
