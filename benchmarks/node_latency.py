@@ -167,7 +167,9 @@ def main() -> int:
     # the probe publishes the images itself: it needs the player's large-segment profile too (without it the 6 MB
     # raw 1080p frames stall in the default 512 KB segment: p50 185 ms, p99 1.06 s, 61 of 525 dropped)
     from stmot_ros.replay.fastdds import use_shm_profile
+    from stmot_ros.runtime import reuse_large_buffers
     use_shm_profile()
+    reuse_large_buffers()  # as stmot track and the node do: both sides of the ratio alike
     root = args.mot15 or default_mot15()
     results: dict[str, dict[str, object]] = {}
     with tempfile.TemporaryDirectory(prefix="stmot-latency-") as tmp:

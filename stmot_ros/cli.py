@@ -366,8 +366,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from stmot_ros.node.node import main as node_main
         return node_main(argv[1:])
     args = build_parser().parse_args(argv)
-    from stmot_ros.runtime import single_threaded_blas
+    from stmot_ros.runtime import reuse_large_buffers, single_threaded_blas
     single_threaded_blas()
+    reuse_large_buffers()
     try:
         return int(args.func(args))
     except StmotError as exc:

@@ -52,3 +52,25 @@ def test_the_node_on_a_generated_drive_equals_offline_tracking(tmp_path: Path) -
     offline = np.loadtxt(tmp_path / "offline" / "synth.txt", delimiter=",", ndmin=2)
     assert len(node) > 100 and node.shape == offline.shape, (node.shape, offline.shape)
     np.testing.assert_allclose(node, offline, atol=0.011)
+
+
+def test_demo_on_a_mot15_sequence_equals_offline_tracking(mot15: Path, tmp_path: Path) -> None:
+    """``stmot demo --mot15``: TUD-Campus through the node with the default (near-online) preset, in lockstep
+    ahead by its output lag, gives the rows of ``stmot track``."""
+    import numpy as np
+
+    out = tmp_path / "demo"
+    with claim_domain() as claim:
+        proc = subprocess.run([sys.executable, "-m", "stmot_ros.cli", "demo", "--mot15", str(mot15 / "TUD-Campus"),
+                               "-o", str(out), "--no-video"], env=claim.env(), capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        off = subprocess.run([sys.executable, "-m", "stmot_ros.cli", "track", str(mot15 / "TUD-Campus"), "-o",
+                              str(tmp_path / "offline")], env=claim.env(), capture_output=True, text=True,
+                             timeout=300)
+    assert off.returncode == 0, off.stderr
+    node = np.loadtxt(out / "results" / "TUD-Campus.txt", delimiter=",", ndmin=2)
+    offline = np.loadtxt(tmp_path / "offline" / "TUD-Campus.txt", delimiter=",", ndmin=2)
+    assert node.shape == offline.shape, (node.shape, offline.shape)
+    np.testing.assert_allclose(node, offline, atol=0.011)
+    assert json.loads((out / "metrics.json").read_text())["latency_ms"]["frames"] == 71

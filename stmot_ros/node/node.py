@@ -57,7 +57,7 @@ from stmot_ros.core.tracker import FrameInput, Tracker
 from stmot_ros.errors import ConfigError, StmotError
 from stmot_ros.node import params
 from stmot_ros.node.stats import NodeStats
-from stmot_ros.runtime import single_threaded_blas
+from stmot_ros.runtime import reuse_large_buffers, single_threaded_blas
 from stmot_ros.node.sync import StampSynchronizer
 
 NS = 1_000_000_000
@@ -443,6 +443,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``stmot_node`` / ``stmot node``: ROS arguments (``--ros-args ...``) are passed on."""
     default_dds_profile()
     single_threaded_blas()
+    reuse_large_buffers()
     args = list(sys.argv if argv is None else ["stmot_node", *argv])
     rclpy.init(args=args)
     node: StmotNode | None = None
