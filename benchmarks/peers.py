@@ -138,7 +138,7 @@ def main() -> int:
         t0 = time.perf_counter()
         for f, d in enumerate(dets[n], start=1):
             tracker.step(FrameInput(d))
-            out.extend(lagged.push(f, tracker.snapshots()))
+            out.extend(lagged.push(f, tracker.last_snapshots))
         out.extend(lagged.flush())
         elapsed = time.perf_counter() - t0
         rows = [(f, o.track_id, *o.box, o.score) for f, outs in out for o in outs]

@@ -63,7 +63,7 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
         t0 = time.perf_counter()
         camera, pose = (side.camera, side.pose(frame)) if side is not None else (None, None)
         tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
-        due = lagged.push(frame, tracker.snapshots())
+        due = lagged.push(frame, tracker.last_snapshots)
         tracker_time += time.perf_counter() - t0
         _add_rows(rows, due)
         if on_frame is not None:
@@ -119,7 +119,7 @@ def bench_sequence(seq: MOTSequence, cfg: TrackerConfig, repeats: int = 3) -> Be
         t0 = time.perf_counter()
         for f in seq.frames():
             tracker.step(FrameInput(dets[f], None if imgs is None else imgs[f]))
-            lagged.push(f, tracker.snapshots())
+            lagged.push(f, tracker.last_snapshots)
         elapsed = time.perf_counter() - t0
         return n / elapsed, {s: 1000.0 * tracker.stage_seconds[s] / n for s in STAGES}
 

@@ -120,6 +120,7 @@ class Tracker:
         self._pose: EgoPose | None = None
         self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
         self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
+        self.last_snapshots: list[TrackSnapshot] = []  # every live track at the end of the last frame
 
     # ------------------------------------------------------------------ the frame loop
     def step(self, frame: FrameInput) -> list[TrackOutput]:
@@ -143,7 +144,8 @@ class Tracker:
             self._leave(pred, first, second)
             self._spawn(cand, first)
             self._retire()
-        return self._report()
+        self.last_snapshots = self.snapshots()
+        return self._report(self.last_snapshots)
 
     def _timed(self, stage: str) -> _StageTimer:
         return _StageTimer(self.stage_seconds, stage)
@@ -401,13 +403,13 @@ class Tracker:
                 alive.append(t)
         self.tracks = alive
 
-    def _report(self) -> list[TrackOutput]:
+    def _report(self, snapshots: list[TrackSnapshot]) -> list[TrackOutput]:
         cfg = self.config
-        return [s.output() for s in self.snapshots()
-                if s.confirmed and s.misses <= cfg.report_max_misses and s.reportable]
+        return [s.output() for s in snapshots if s.confirmed and s.misses <= cfg.report_max_misses and s.reportable]
 
     def snapshots(self) -> list[TrackSnapshot]:
-        """Every live track as it stands now, tentative ones included (what :mod:`fixed_lag` reports from)."""
+        """Every live track as it stands now, tentative ones included (what :mod:`fixed_lag` reports from);
+        :attr:`last_snapshots` holds them as :meth:`step` left them."""
         cfg = self.config
         floor = self._scores.quantile(cfg.report_score_quantile) if cfg.report_score_quantile > 0 else -np.inf
         return [TrackSnapshot(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0

@@ -252,7 +252,7 @@ class StmotNode(Node):
             self._flushed = False
         frame = _Frame(stamp_ns, str(image_msg.header.frame_id),
                        image if self.settings.publish_debug_image else None)
-        for done, outputs in self._lagged.push(frame, self.tracker.snapshots()):
+        for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs)
         self._last_frame_wall = time.monotonic()
         self.stats.frames += 1
@@ -332,8 +332,8 @@ class StmotNode(Node):
         ids = [o.track_id for o in outputs]
         positions = [o.world_xy for o in outputs]
         self._pub_tracks.publish(self._tracks_cdr(stamp_ns, frame_id, boxes, scores, ids, positions))
-        live = {t.track_id for t in self.tracker.live_tracks()} | self._lagged.pending_ids()
         if self.settings.publish_markers:
+            live = {t.track_id for t in self.tracker.live_tracks()} | self._lagged.pending_ids()
             placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]
             ended = sorted(self._published_ids - live)
             if placed or ended:

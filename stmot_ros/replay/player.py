@@ -396,18 +396,18 @@ class _Player:
             self.report.frames += 1
         return True
 
-    def _lockstep_gate(self, t: PlayedTopic, raw: bytes) -> tuple[bool, bool] | None:
+    def _lockstep_gate(self, t: PlayedTopic, raw: bytes) -> tuple[bool, Stamp | None] | None:
         """Before publishing ``raw``: start its frame (waiting for earlier ones).
 
-        Returns (waited, framed): whether it waited, and whether ``raw`` belongs to a frame (its delivery is then
-        confirmed by the frame's output, so it needs no acknowledgement window). None: stopped.
+        Returns (waited, frame stamp): whether it waited, and the stamp of the frame ``raw`` belongs to, or None
+        (a frame's delivery is confirmed by its output, so it needs no acknowledgement window). None: stopped.
         """
         if not t.header:
-            return False, False
+            return False, None
         stamp = header_stamp(raw)
         k = self.lock.frames.get(stamp)
         if k is None:
-            return False, False
+            return False, None
         waited = False
         if k > self.lock.highest:
             if self.lock.pending:
@@ -416,7 +416,7 @@ class _Player:
                 waited = True
             self.lock.highest = k
         self.lock.pending.setdefault(stamp, k)
-        return waited, True
+        return waited, stamp
 
     def _tick_clock(self, anchor: list[float], now: float) -> float:
         """Publish /clock if a tick is due (``rate > 0``); returns the monotonic time of the next tick."""
@@ -472,12 +472,12 @@ class _Player:
                 self._sleep_until(anchor[0] + (t_ns - anchor[1]) / rate / 1e9, anchor)
                 if self.stop.is_set():
                     return False
-            framed = False
+            frame: Stamp | None = None
             if self.lock is not None:
                 gate = self._lockstep_gate(topic, raw)
                 if gate is None:
                     return False
-                waited, framed = gate
+                waited, frame = gate
                 if waited and rate > 0:  # the wait pauses the playback clock
                     anchor[0], anchor[1] = time.monotonic(), float(t_ns)
             if rate == 0 and opt.clock_hz is not None and t_ns > last_clock_ns:
@@ -485,12 +485,12 @@ class _Player:
                 last_clock_ns = t_ns
             if rate > 0 and opt.clock_hz is not None:  # also when behind schedule (no sleep in between)
                 self._tick_clock(anchor, time.monotonic())
-            if framed and self.lock.reset_count == 0:
-                self.report.frame_sent_ns.setdefault(header_stamp(raw), time.time_ns())
+            if frame is not None and self.lock.reset_count == 0:
+                self.report.frame_sent_ns.setdefault(frame, time.time_ns())
             self.pubs[topic.out].publish(raw)
             self.report.published[topic.out] += 1
             span[1] = t_ns
-            if opt.lossless and not framed:  # a frame's messages are confirmed by its output instead
+            if opt.lossless and frame is None:  # a frame's messages are confirmed by its output instead
                 self.inflight[topic.out] += 1
                 if self.inflight[topic.out] >= opt.window:
                     self._wait_acked(topic.out)

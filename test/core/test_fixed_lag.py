@@ -106,7 +106,7 @@ def test_lag_zero_reports_exactly_what_the_online_tracker_returns(seed: int) -> 
     for k, dets in enumerate(_stream(seed)):
         expected = online.step(FrameInput(dets))
         lagged_tracker.step(FrameInput(dets))
-        [(key, got)] = lagged.push(k, lagged_tracker.snapshots())
+        [(key, got)] = lagged.push(k, lagged_tracker.last_snapshots)
         assert key == k and [o.track_id for o in got] == [o.track_id for o in expected]
         for a, b in zip(got, expected):
             np.testing.assert_array_equal(a.box, b.box)
@@ -121,7 +121,7 @@ def test_a_lag_reports_more_of_the_same_tracks() -> None:
         got: set[tuple[int, int]] = set()
         for k, dets in enumerate(_stream(3)):
             tracker.step(FrameInput(dets))
-            got |= {(f, o.track_id) for f, outs in lagged.push(k, tracker.snapshots()) for o in outs}
+            got |= {(f, o.track_id) for f, outs in lagged.push(k, tracker.last_snapshots) for o in outs}
         got |= {(f, o.track_id) for f, outs in lagged.flush() for o in outs}
         rows[lag] = got
     assert len(rows[5] - rows[0]) > len(rows[0] - rows[5]), "back-filled and interpolated frames"
