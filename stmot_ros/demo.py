@@ -70,7 +70,9 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         from tqdm import tqdm
         with tqdm(total=round(synth.duration * synth.fps), desc="generating", unit="frame", leave=False) as bar:
             generate(synth, bag, overwrite=True, on_frame=lambda _k: bar.update())
-        start_ns, tracker, lag = synth.start_ns, ["-p", "preset:=vehicle"], tracker_preset("vehicle").output_lag
+        # odom_wait: a replay should interpolate every pose (eq. 1) even on a loaded machine; the bag has /odom
+        start_ns, lag = synth.start_ns, tracker_preset("vehicle").output_lag
+        tracker = ["-p", "preset:=vehicle", "-p", "odom_wait:=0.5"]
     else:
         from stmot_ros.bags.conversion import ConvertOptions, convert
         mot = opts.mot15
