@@ -133,7 +133,7 @@ def main() -> int:
 
     def run_ours(cfg: Any, n: str) -> tuple[float, np.ndarray]:
         tracker = Tracker(cfg)
-        lagged: FixedLagOutput[int] = FixedLagOutput(cfg.output_lag, cfg.report_max_misses)
+        lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
         out = []
         t0 = time.perf_counter()
         for f, d in enumerate(dets[n], start=1):

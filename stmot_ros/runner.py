@@ -50,7 +50,7 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
     camera model and ego pose, so the tracker places detections in the world and applies the safe distance.
     """
     tracker = Tracker(cfg)
-    lagged: FixedLagOutput[int] = FixedLagOutput(cfg.output_lag, cfg.report_max_misses)
+    lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
     use_images = needs_images(cfg)
     side = load_sidecar(seq.info.path, seq.info.frame_rate) if calibrate else None
     rows: list[tuple[float, ...]] = []
@@ -115,7 +115,7 @@ def bench_sequence(seq: MOTSequence, cfg: TrackerConfig, repeats: int = 3) -> Be
     def one(c: TrackerConfig) -> tuple[float, dict[str, float]]:
         imgs = images if needs_images(c) else None
         tracker = Tracker(c)
-        lagged: FixedLagOutput[int] = FixedLagOutput(c.output_lag, c.report_max_misses)
+        lagged: FixedLagOutput[int] = FixedLagOutput.for_config(c)
         t0 = time.perf_counter()
         for f in seq.frames():
             tracker.step(FrameInput(dets[f], None if imgs is None else imgs[f]))

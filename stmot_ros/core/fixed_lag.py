@@ -28,6 +28,7 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
+from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.track import TrackOutput, TrackSnapshot
 
 K = TypeVar("K")
@@ -37,7 +38,7 @@ class FixedLagOutput(Generic[K]):
     """Holds the snapshots of the newest ``lag`` frames and emits each frame once ``lag`` newer ones arrived.
 
     ``push(key, snapshots)`` returns the frames now due, oldest first, as ``(key, outputs)``; ``flush()`` emits
-    the rest (end of a sequence, a pause in the stream, a reset).
+    the rest (end of a sequence, a pause in the stream, before a reset).
     """
 
     def __init__(self, lag: int, max_predicted: int) -> None:
@@ -46,6 +47,15 @@ class FixedLagOutput(Generic[K]):
         self.lag, self.max_predicted = int(lag), int(max_predicted)
         self._window: deque[tuple[K, dict[int, TrackSnapshot]]] = deque()
         self._last_match: dict[int, TrackSnapshot] = {}  # track id -> its last associated snapshot, emitted
+
+    @classmethod
+    def for_config(cls, cfg: TrackerConfig) -> FixedLagOutput[K]:
+        """The output stage ``cfg`` asks for: ``output_lag`` frames, ``report_max_misses`` predicted frames."""
+        return cls(cfg.output_lag, cfg.report_max_misses)
+
+    def follows(self, cfg: TrackerConfig) -> bool:
+        """Whether this stage is the one :meth:`for_config` would make for ``cfg``."""
+        return (self.lag, self.max_predicted) == (cfg.output_lag, cfg.report_max_misses)
 
     def __len__(self) -> int:
         """Frames pushed but not yet emitted."""
@@ -67,11 +77,6 @@ class FixedLagOutput(Generic[K]):
         while self._window:
             due.append(self._emit())
         return due
-
-    def reset(self) -> None:
-        """Forget everything without emitting (the tracker was reset)."""
-        self._window.clear()
-        self._last_match.clear()
 
     def _emit(self) -> tuple[K, list[TrackOutput]]:
         key, snaps = self._window.popleft()

@@ -81,7 +81,7 @@ class StmotNode(Node):
         super().__init__("stmot_node", **kwargs)
         self.settings, config = params.declare(self)
         self.tracker = Tracker(config)
-        self._lagged: FixedLagOutput[_Frame] = FixedLagOutput(config.output_lag, config.report_max_misses)
+        self._lagged: FixedLagOutput[_Frame] = FixedLagOutput.for_config(config)
         self._last_frame_wall = 0.0
         self._flushed = False  # frames were flushed for a pause; counted as early if the stream resumes
         self.stats = NodeStats()
@@ -355,9 +355,9 @@ class StmotNode(Node):
         if self._calibration is not None:
             self._camera = self._camera_model(self._calibration)
         if config != self.tracker.config:
-            if (config.output_lag, config.report_max_misses) != (self._lagged.lag, self._lagged.max_predicted):
+            if not self._lagged.follows(config):
                 self.flush()
-                self._lagged = FixedLagOutput(config.output_lag, config.report_max_misses)
+                self._lagged = FixedLagOutput.for_config(config)
             self.tracker.reconfigure(config)
             self.get_logger().info(f"tracker reconfigured: {', '.join(sorted(tracker_changes))}")
         return SetParametersResult(successful=True)

@@ -195,7 +195,6 @@ class _Lockstep:
         self.seen: set[Stamp] = set()
         self.pending: dict[Stamp, int] = {}   # started frames whose output has not been waited for
         self.highest = -1                     # highest frame index started
-        self.reset_count = 0                  # passes completed (loops)
         self.subscription: Any = None
 
     def on_output(self, raw: bytes) -> None:
@@ -209,7 +208,6 @@ class _Lockstep:
             self.seen.clear()
         self.pending.clear()
         self.highest = -1
-        self.reset_count += 1
 
 
 class _Player:
@@ -485,7 +483,7 @@ class _Player:
                 last_clock_ns = t_ns
             if rate > 0 and opt.clock_hz is not None:  # also when behind schedule (no sleep in between)
                 self._tick_clock(anchor, time.monotonic())
-            if frame is not None and self.lock.reset_count == 0:
+            if frame is not None and self.report.loops == 0:  # first pass: loops repeat the stamps
                 self.report.frame_sent_ns.setdefault(frame, time.time_ns())
             self.pubs[topic.out].publish(raw)
             self.report.published[topic.out] += 1
