@@ -4,11 +4,11 @@
 
 For each sequence and each transport (compressed JPEG passthrough, raw bgr8):
 * latency: the bag is played at its recorded rate (25 / 30 Hz) from this process; for every frame the time
-  from publishing its image to receiving its tracks (same process clock) is taken; p50 / p99 / max after the
-  first second (the first large samples wait ~150 ms in Fast DDS at start-up; p99 and max with it are reported
-  too) and the number of frames without tracks (drops) are reported, beside the frame period. The probe uses
-  the same Fast DDS profile as the player, and freezes its start-up objects out of the garbage collector as the
-  node does;
+  from publishing its image to receiving its tracks (same process clock) is taken; p50 / p99 / max over every
+  frame from the first, and the number of frames without tracks (drops) are reported, beside the frame period.
+  The probe uses the same Fast DDS profile as the player, freezes its start-up objects out of the garbage
+  collector as the node does, and prefaults its heap as the player and the node do (without that the first 1080p
+  frames reached the node 70-180 ms late: stmot_ros.runtime.prefault_heap);
 * throughput: ``stmot replay --rate 0 --lockstep`` through the node (frames / wall seconds of the playback),
   strict and pipelined (``--lockstep-ahead 1``), and ``stmot track`` on the same sequence in the same run
   (tracker only and with image decoding), medians of 3; the ratio is the cost of ROS transport.
@@ -38,9 +38,6 @@ from test.node.harness import node_process  # noqa: E402
 from test.ros_env import claim_domain, rclpy_context, wait_for_publishers, wait_for_subscriptions  # noqa: E402
 
 NS = 1_000_000_000
-WARMUP_S = 1.0  # latency percentiles leave out the first second: Fast DDS delays the first large samples ~150 ms
-
-
 PRESET = "online"  # latency of a frame's own output: the default preset holds each frame back 5 frames
 
 
@@ -57,6 +54,8 @@ def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import CompressedImage, Image
     from vision_msgs.msg import Detection2DArray
+
+    from stmot_ros.runtime import PREFAULT_DEFAULT_MB, prefault_heap
 
     image_topic = "/camera/image_raw/compressed" if transport == "compressed" else "/camera/image_raw"
     frames: list[tuple[int, bytes, bytes]] = []  # (stamp offset ns, image cdr, detections cdr)
@@ -92,6 +91,7 @@ def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:
         stamps = [_stamp(deserialize_message(d, Detection2DArray)) for _, _, d in frames]
         gc.collect()
         gc.freeze()  # the probe's own collector must not stall the publishing (the node does the same)
+        prefault_heap(PREFAULT_DEFAULT_MB << 20)  # as stmot replay does before playing (after loading the frames)
         t0 = time.perf_counter() + 0.2
         for (offset, img, det), stamp in zip(frames, stamps):
             due = t0 + offset / NS
@@ -110,13 +110,10 @@ def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:
         ex.shutdown()
         node.destroy_node()
     gc.unfreeze()
-    lat_all = [1000.0 * (received[s] - sent[s]) for s in sent if s in received]
-    warm = {s for (offset, _, _), s in zip(frames, stamps) if offset / NS >= WARMUP_S}
-    lat = [1000.0 * (received[s] - sent[s]) for s in sent if s in received and s in warm]
-    return {"frames": len(sent), "drops": len(sent) - len(lat_all), "period_ms": 1000.0 * period,
+    lat = [1000.0 * (received[s] - sent[s]) for s in sent if s in received]
+    return {"frames": len(sent), "drops": len(sent) - len(lat), "period_ms": 1000.0 * period,
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "max_ms": float(np.max(lat)), "p99_all_ms": float(np.percentile(lat_all, 99)),
-            "max_all_ms": float(np.max(lat_all)), "warmup_frames": len(sent) - len(warm)}
+            "max_ms": float(np.max(lat)), "first_frames_ms": [round(x, 1) for x in lat[:5]]}
 
 
 def _stamp(msg) -> int:  # type: ignore[no-untyped-def]
@@ -186,8 +183,7 @@ def main() -> int:
                 results[f"{name}/{transport}"] = {**lat, **thr}
                 r = results[f"{name}/{transport}"]
                 print(f"{name:<15} {transport:<10} latency p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms "
-                      f"max {r['max_ms']:6.2f} ms (first second too: p99 {r['p99_all_ms']:6.2f} max "
-                      f"{r['max_all_ms']:6.2f}) (period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
+                      f"max {r['max_ms']:6.2f} ms (first frames {r['first_frames_ms']}) (period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
                       f"{r['replay_lockstep_fps']:6.1f} fps (pipelined {r['replay_lockstep_pipelined_fps']:6.1f}) vs "
                       f"track {r['track_fps_with_decoding']:6.1f} fps (ratio {r['ratio_vs_track_with_decoding']:.2f}, "
                       f"pipelined {r['ratio_pipelined_vs_track_with_decoding']:.2f})", flush=True)

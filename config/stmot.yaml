@@ -40,6 +40,8 @@ stmot_node:
     max_processing_ms: 50.0
     # With output_lag > 0: seconds without a new frame after which the frames held back are published (the stream paused or ended).
     flush_timeout: 0.5
+    # Heap memory (MB) written once at start-up and kept, so that the first large images do not wait for fresh memory pages (1080p frames reached the node up to 180 ms late without it); 0: off (start-up only).
+    prefault_mb: 96
     # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
     # Detections scoring below this are dropped before anything else (detector units).
     # min_confidence: -1000000000.0

@@ -16,6 +16,10 @@ def single_threaded_blas() -> None:
 
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3   # glibc mallopt parameters (malloc.h)
 LARGE_BUFFER_BYTES = 64 << 20                  # an image of up to 64 MB is served from the heap
+TRIM_BYTES = 2 * LARGE_BUFFER_BYTES            # free heap kept by the process before glibc gives it back
+PREFAULT_CHUNK_BYTES = 16 << 20                # prefault_heap touches the heap in chunks of this size
+PREFAULT_MAX_BYTES = TRIM_BYTES - PREFAULT_CHUNK_BYTES  # more would be trimmed away as soon as it is freed
+PREFAULT_DEFAULT_MB = 96  # default of the node (prefault_mb) and the player (--prefault-mb): copies of a few 1080p frames
 
 
 def reuse_large_buffers() -> bool:
@@ -37,5 +41,29 @@ def reuse_large_buffers() -> bool:
         return False
     if mallopt is None:
         return False
-    return bool(mallopt(M_MMAP_THRESHOLD, LARGE_BUFFER_BYTES)) and bool(mallopt(M_TRIM_THRESHOLD,
-                                                                              2 * LARGE_BUFFER_BYTES))
+    return bool(mallopt(M_MMAP_THRESHOLD, LARGE_BUFFER_BYTES)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_BYTES))
+
+
+def prefault_heap(nbytes: int) -> float:
+    """Write ``nbytes`` of heap memory once and free it again, so that the first frames find it ready.
+
+    Where memory is handed to the process lazily (this project's virtual machines back guest pages on first touch,
+    about 11 us per 4 KB page: 96 MB took 260-290 ms), the first 6 MB 1080p frames each paid 20-30 ms for fresh
+    pages in a publisher's copy and again in the node, until the buffers came round again: the first frames
+    reached the node 70-180 ms late (``benchmarks/node_latency.py``). After :func:`reuse_large_buffers` the freed
+    chunks stay in the heap (below its trim threshold), and later allocations are served from them.
+
+    ``nbytes`` is rounded up to whole chunks of :data:`PREFAULT_CHUNK_BYTES` and must not exceed
+    :data:`PREFAULT_MAX_BYTES`. Returns the seconds taken; call it once at start-up, after
+    :func:`reuse_large_buffers` (without it each chunk would be mapped afresh and unmapped again: no effect).
+    """
+    import time
+
+    import numpy as np
+
+    if not 0 <= nbytes <= PREFAULT_MAX_BYTES:
+        raise ValueError(f"prefault_heap: {nbytes} bytes is outside [0, {PREFAULT_MAX_BYTES}]")
+    t0 = time.perf_counter()
+    chunks = [np.ones(PREFAULT_CHUNK_BYTES, np.uint8) for _ in range(-(-nbytes // PREFAULT_CHUNK_BYTES))]
+    del chunks
+    return time.perf_counter() - t0

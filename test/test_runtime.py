@@ -4,8 +4,29 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
+from stmot_ros.runtime import PREFAULT_MAX_BYTES, prefault_heap
+
 
 def test_reuse_large_buffers_applies_on_glibc() -> None:
     code = ("import platform, sys; from stmot_ros.runtime import reuse_large_buffers; "
             "ok = reuse_large_buffers(); sys.exit(0 if ok or platform.libc_ver()[0] != 'glibc' else 1)")
     assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
+
+
+def test_prefault_heap_keeps_the_memory_it_wrote() -> None:
+    # resident memory grows by what was written and stays after the chunks are freed (glibc keeps them in the heap)
+    code = ("import platform, sys, numpy; from stmot_ros.runtime import prefault_heap, reuse_large_buffers\n"
+            "def rss(): return int(open('/proc/self/statm').read().split()[1]) * 4096\n"
+            "if platform.libc_ver()[0] != 'glibc' or not reuse_large_buffers(): sys.exit(0)\n"
+            "before = rss(); prefault_heap(64 << 20); grown = rss() - before\n"
+            "sys.exit(0 if grown >= 60 << 20 else f'resident memory grew by {grown} bytes only')")
+    proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize("nbytes", [-1, PREFAULT_MAX_BYTES + 1])
+def test_prefault_heap_rejects_sizes_it_cannot_keep(nbytes: int) -> None:
+    with pytest.raises(ValueError, match="outside"):
+        prefault_heap(nbytes)

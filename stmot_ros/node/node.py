@@ -57,7 +57,7 @@ from stmot_ros.core.tracker import FrameInput, Tracker
 from stmot_ros.errors import ConfigError, StmotError
 from stmot_ros.node import params
 from stmot_ros.node.stats import NodeStats
-from stmot_ros.runtime import reuse_large_buffers, single_threaded_blas
+from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
 from stmot_ros.node.sync import StampSynchronizer
 
 NS = 1_000_000_000
@@ -443,12 +443,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``stmot_node`` / ``stmot node``: ROS arguments (``--ros-args ...``) are passed on."""
     default_dds_profile()
     single_threaded_blas()
-    reuse_large_buffers()
+    heap_reused = reuse_large_buffers()
     args = list(sys.argv if argv is None else ["stmot_node", *argv])
     rclpy.init(args=args)
     node: StmotNode | None = None
     try:
         node = StmotNode()
+        if heap_reused and node.settings.prefault_mb:
+            seconds = prefault_heap(node.settings.prefault_mb << 20)
+            node.get_logger().debug(f"prefaulted {node.settings.prefault_mb} MB of heap in {seconds:.2f} s")
         # everything made at start-up (modules, message classes, the node) lives as long as the process: keep it out
         # of the cyclic collector, whose full passes over it stalled frames by 20-70 ms (benchmarks/node_latency.py)
         gc.collect()

@@ -16,6 +16,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from stmot_ros.core.config import (FIELD_SPECS, PRESETS, FieldSpec, TrackerConfig, from_mapping, preset,
                                    to_mapping)
 from stmot_ros.errors import ConfigError
+from stmot_ros.runtime import PREFAULT_DEFAULT_MB, PREFAULT_MAX_BYTES
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class NodeSettings:
     diagnostics_period: float = 1.0
     max_processing_ms: float = 50.0
     flush_timeout: float = 0.5
+    prefault_mb: int = PREFAULT_DEFAULT_MB
 
 
 NODE_SPECS: dict[str, FieldSpec] = {
@@ -72,9 +74,12 @@ NODE_SPECS: dict[str, FieldSpec] = {
                                    0.1, 10000.0),
     "flush_timeout": FieldSpec("With output_lag > 0: seconds without a new frame after which the frames held back "
                                "are published (the stream paused or ended).", 0.01, 60.0),
+    "prefault_mb": FieldSpec("Heap memory (MB) written once at start-up and kept, so that the first large images "
+                             "do not wait for fresh memory pages (1080p frames reached the node up to 180 ms late "
+                             "without it); 0: off (start-up only).", 0, PREFAULT_MAX_BYTES >> 20),
 }
 
-STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf"})
+STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf", "prefault_mb"})
 _NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
 _TRACKER_FIELDS = {f.name: f for f in fields(TrackerConfig)}
 

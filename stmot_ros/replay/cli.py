@@ -13,7 +13,8 @@ does the same on its own: ``python -m stmot_ros.replay.cli BAG ...``).
 Signals: the first SIGINT or SIGTERM stops the playback; a recording is closed into a valid bag and the summary
 is printed. A second SIGINT raises ``KeyboardInterrupt`` (the recording is still closed on the way out).
 Before ROS starts, ``FASTRTPS_DEFAULT_PROFILES_FILE`` is pointed at ``config/fastdds_shm.xml`` unless a
-profile file is already set (``--no-shm-profile`` leaves it unset).
+profile file is already set (``--no-shm-profile`` leaves it unset), and ``--prefault-mb`` of heap memory is
+written once (see :func:`stmot_ros.runtime.prefault_heap`).
 """
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from stmot_ros.errors import StmotError
+from stmot_ros.replay.errors import ReplayError
+from stmot_ros.runtime import PREFAULT_DEFAULT_MB, PREFAULT_MAX_BYTES, prefault_heap, reuse_large_buffers
 
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -93,6 +96,10 @@ def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="also write the summary as JSON here")
     g.add_argument("--no-shm-profile", action="store_true",
                    help="do not set FASTRTPS_DEFAULT_PROFILES_FILE to config/fastdds_shm.xml")
+    g.add_argument("--prefault-mb", type=int, default=PREFAULT_DEFAULT_MB, metavar="MB",
+                   help=f"heap memory written once before playing, so that the first large images do not wait "
+                        f"for fresh memory pages (0: off; at most {PREFAULT_MAX_BYTES >> 20}; default "
+                        f"{PREFAULT_DEFAULT_MB})")
     p.set_defaults(func=run)
     return p
 
@@ -130,6 +137,10 @@ def run(args: argparse.Namespace) -> int:
     # bad options fail here, a bad bag in play(), both before ROS starts; play() then points
     # FASTRTPS_DEFAULT_PROFILES_FILE at the SHM profile (unless set, or --no-shm-profile) right before rclpy.init
     options = options_from_args(args)
+    if not 0 <= args.prefault_mb <= PREFAULT_MAX_BYTES >> 20:
+        raise ReplayError(f"--prefault-mb {args.prefault_mb}: expected 0 to {PREFAULT_MAX_BYTES >> 20}")
+    if args.prefault_mb and reuse_large_buffers():  # a process-wide setting: here, not in the library's play()
+        prefault_heap(args.prefault_mb << 20)
     stop = threading.Event()
     received: list[int] = []
 

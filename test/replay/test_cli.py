@@ -70,6 +70,7 @@ def test_skip_unknown_types_plays_the_rest(tmp_path: Path, domain: DomainClaim) 
     (["--remap", "/a=/b"], "expected OLD:=NEW"),
     (["--start-offset", "99"], "past its end"),
     (["--clock", "0"], "clock rate"),
+    (["--prefault-mb", "500"], "--prefault-mb 500: expected 0 to 112"),
 ])
 def test_bad_options(bag30: BagInfo, args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([str(bag30.path), *args]) == 2
