@@ -9,7 +9,7 @@ message.
 * ``vision`` - ``Detection2DArray`` <-> rows; ``images`` - ``CompressedImage`` / ``Image``; ``camera`` -
   ``CameraInfo`` and the ``camera_calibration`` YAML layout; ``geometry`` - ``Odometry``, TF, quaternions.
 * ``cdr`` - direct CDR encoders of the per-frame messages (the bag converter's hot path), byte-identical to
-  rosbags' serializer.
+  rosbags' serializer; ``cdr_reader`` - the node's direct reader of serialized Detection2DArrays.
 * ``typestore`` - the rosbags typestore: ROS 2 Jazzy + vision_msgs.
 """
 from __future__ import annotations

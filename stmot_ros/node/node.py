@@ -41,6 +41,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from msg_adapters.camera import camera_info_calibration
 from msg_adapters.cdr import Detection2DArrayEncoder
+from msg_adapters.cdr_reader import detection_rows_from_cdr
 from msg_adapters.common import header_ns
 from msg_adapters.diagnostics import diagnostic_array
 from msg_adapters.errors import AdapterError
@@ -48,7 +49,7 @@ from msg_adapters.factory import RclpyFactory
 from msg_adapters.geometry import camera_mount, odometry_pose
 from msg_adapters.images import bgr8_image, compressed_image_to_bgr, image_to_bgr
 from msg_adapters.markers import track_markers
-from msg_adapters.vision import track_array, valid_detection_rows
+from msg_adapters.vision import DetectionRows, track_array
 from stmot_ros.core.calibration import CameraModel, CalibrationError, EgoPose, PoseBuffer
 from stmot_ros.core.config import TrackerConfig, to_mapping
 from stmot_ros.core.detection import Detections
@@ -115,7 +116,9 @@ class StmotNode(Node):
             self.create_subscription(CompressedImage, image_topic + "/compressed", self._on_image, in_qos)
         else:
             self.create_subscription(Image, image_topic, self._on_image, in_qos)
-        self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos)
+        # raw: the bytes, read by msg_adapters.cdr_reader (rclpy's Python objects of a Detection2DArray cost ~0.4 ms
+        # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection)
+        self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos, raw=True)
         self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
         self.create_subscription(Odometry, "odom", self._on_odom, in_qos)
         if s.camera_from_tf:
@@ -143,9 +146,15 @@ class StmotNode(Node):
         self.stats.tick("image", time.monotonic())
         self._offer(header_ns(msg), msg, is_image=True)
 
-    def _on_detections(self, msg: Any) -> None:
+    def _on_detections(self, raw: bytes) -> None:
         self.stats.tick("detections", time.monotonic())
-        self._offer(header_ns(msg), msg, is_image=False)
+        try:
+            rows = detection_rows_from_cdr(raw)
+        except AdapterError as e:
+            self.stats.drop("bad_detections")
+            self._warn("detections", f"detections message rejected: {e}")
+            return
+        self._offer(rows[0].stamp_ns, rows, is_image=False)
 
     def _offer(self, stamp: int, msg: Any, is_image: bool) -> None:
         if self._last_frame_ns is not None and stamp < self._last_frame_ns - TIME_JUMP_BACK_NS:
@@ -267,8 +276,8 @@ class StmotNode(Node):
             self._warn("image", f"image skipped: {e}")
             return None
 
-    def _detections(self, msg: Any) -> Detections:
-        rows, bad = valid_detection_rows(msg)
+    def _detections(self, parsed: tuple[DetectionRows, int]) -> Detections:
+        rows, bad = parsed
         if bad:
             self.stats.drop("bad_boxes", bad)
             self._warn("boxes", f"{bad} detection(s) with non-finite or non-positive boxes dropped")

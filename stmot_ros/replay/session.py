@@ -48,7 +48,9 @@ class RosSession:
             self._context = rclpy.Context()
             try:
                 rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
-                self.node = rclpy.create_node(self._name, context=self._context)
+                # no parameter services: nothing sets a player's parameters, and their 7 services would be rebuilt
+                # into the executor's wait set on every wake-up (60 us of each lockstep frame's turnaround)
+                self.node = rclpy.create_node(self._name, context=self._context, start_parameter_services=False)
             except Exception as exc:
                 self._context.try_shutdown()
                 raise ReplayError(f"cannot start ROS (rclpy.init / create_node): {exc}") from exc
