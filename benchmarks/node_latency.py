@@ -11,7 +11,8 @@ For each sequence and each transport (compressed JPEG passthrough, raw bgr8):
   frames reached the node 70-180 ms late: stmot_ros.runtime.prefault_heap);
 * throughput: ``stmot replay --rate 0 --lockstep`` through the node (frames / wall seconds of the playback),
   strict and pipelined (``--lockstep-ahead 1``), and ``stmot track`` on the same sequence in the same run
-  (tracker only and with image decoding), medians of 3; the ratio is the cost of ROS transport.
+  (tracker only and with image decoding), medians of 5 interleaved repeats (``--repeats``); the ratio is the
+  cost of ROS transport, and the range of the repeats' own ratios shows the machine's noise.
 The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), the ``online``
 preset (a frame's own tracks; the default preset holds them back 5 frames), reliable QoS and calibration off (MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
 """
@@ -127,7 +128,7 @@ def stmot(*args: str, env: dict[str, str] | None = None) -> subprocess.Completed
     return proc
 
 
-def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats: int = 3) -> dict[str, float]:
+def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats: int = 5) -> dict[str, object]:
     """Lockstep frames/s through the node, strict (``--lockstep-ahead 0``) and pipelined (1: the next frame is
     queued at the node while it works), median of ``repeats`` interleaved runs; and ``stmot track``."""
     from stmot_ros.core.config import preset
@@ -147,12 +148,16 @@ def measure_throughput(bag: Path, seq: Path, transport: str, work: Path, repeats
                       env=claim.env())
                 rep = json.loads(summary.read_text())
                 fps[ahead].append(rep["frames"] / rep["wall_s"])
-    track_fps = statistics.median(r.frames / r.total_seconds for r in runs)
+    track_runs = [r.frames / r.total_seconds for r in runs]
+    track_fps = statistics.median(track_runs)
     strict, piped = statistics.median(fps[0]), statistics.median(fps[1])
+    # the ratio of each repeat (a replay and the stmot track run beside it): how far the noise reaches
+    ratios = sorted(f / t for f, t in zip(fps[0], track_runs))
     return {"replay_lockstep_fps": strict, "replay_lockstep_pipelined_fps": piped,
             "track_fps_tracker_only": statistics.median(r.fps for r in runs),
             "track_fps_with_decoding": track_fps, "ratio_vs_track_with_decoding": strict / track_fps,
-            "ratio_pipelined_vs_track_with_decoding": piped / track_fps}
+            "ratio_pipelined_vs_track_with_decoding": piped / track_fps,
+            "ratio_per_repeat_range": [ratios[0], ratios[-1]], "repeats": repeats}
 
 
 def main() -> int:
@@ -160,6 +165,7 @@ def main() -> int:
     ap.add_argument("--mot15", type=Path, default=None)
     ap.add_argument("--seqs", nargs="+", default=["TUD-Stadtmitte", "ADL-Rundle-6"])
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved throughput repeats (medians reported)")
     args = ap.parse_args()
     # the probe publishes the images itself: it needs the player's large-segment profile too (without it the 6 MB
     # raw 1080p frames stall in the default 512 KB segment: p50 185 ms, p99 1.06 s, 61 of 525 dropped)
@@ -179,13 +185,14 @@ def main() -> int:
                 os.sync()  # the raw 1080p bag is 3.2 GB: its write-back must not run during the measurement
                 bag = out / name
                 lat = measure_latency(bag, transport, work / f"{name}-{transport}-lat.log")
-                thr = measure_throughput(bag, seq, transport, work)
+                thr = measure_throughput(bag, seq, transport, work, args.repeats)
                 results[f"{name}/{transport}"] = {**lat, **thr}
                 r = results[f"{name}/{transport}"]
                 print(f"{name:<15} {transport:<10} latency p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms "
                       f"max {r['max_ms']:6.2f} ms (first frames {r['first_frames_ms']}) (period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
                       f"{r['replay_lockstep_fps']:6.1f} fps (pipelined {r['replay_lockstep_pipelined_fps']:6.1f}) vs "
-                      f"track {r['track_fps_with_decoding']:6.1f} fps (ratio {r['ratio_vs_track_with_decoding']:.2f}, "
+                      f"track {r['track_fps_with_decoding']:6.1f} fps (ratio {r['ratio_vs_track_with_decoding']:.2f} "
+                      f"[{r['ratio_per_repeat_range'][0]:.2f}-{r['ratio_per_repeat_range'][1]:.2f}], "
                       f"pipelined {r['ratio_pipelined_vs_track_with_decoding']:.2f})", flush=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
