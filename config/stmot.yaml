@@ -28,7 +28,7 @@ stmot_node:
     odom_buffer: 10.0
     # Largest odometry gap (s) interpolated across; beyond it calibration is skipped for the frame.
     max_odom_gap: 0.5
-    # With calibration: a frame waits at most this long (s, wall time) for an odometry sample at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated; 0 never waits.
+    # With calibration: a frame waits at most this long (s, wall time) for an odometry sample at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, and the first frames for the first camera_info and odometry (once in vain: not again); 0 never waits.
     odom_wait: 0.1
     # Publish tracks/markers (MarkerArray in the odom frame) when calibrated.
     publish_markers: true

@@ -101,6 +101,7 @@ class StmotNode(Node):
         self._waiting: deque[tuple[int, Any, Any, float]] = deque()  # paired frames waiting for odometry
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
+        self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         s = self.settings
@@ -171,26 +172,39 @@ class StmotNode(Node):
                 self._restart = (max(newest, stamp), until)
         pairs = self._sync.add_image(stamp, msg) if is_image else self._sync.add_detections(stamp, msg)
         deadline = time.monotonic() + self.settings.odom_wait
-        for stamp_ns, image_msg, det_msg in pairs:
-            self._waiting.append((stamp_ns, image_msg, det_msg, deadline))
+        for stamp_ns, image_msg, det_rows in pairs:
+            self._waiting.append((stamp_ns, image_msg, det_rows, deadline))
         self._release()
 
     def _release(self, force: bool = False) -> None:
         """Process the paired frames in stamp order, each once the odometry has reached its stamp (so that eq. 1
         interpolates), its ``odom_wait`` is over, or calibration cannot apply anyway."""
         while self._waiting:
-            stamp_ns, image_msg, det_msg, deadline = self._waiting[0]
-            if not force and len(self._waiting) <= self.settings.sync_queue and self._needs_odom(stamp_ns):
+            stamp_ns, image_msg, det_rows, deadline = self._waiting[0]
+            if not force and len(self._waiting) <= self.settings.sync_queue and self._needs_inputs(stamp_ns):
                 if time.monotonic() < deadline:
                     return
-                self.stats.odom_timeouts += 1
+                if self._missing_first_inputs():  # they did not come in time: the next frames do not wait for them
+                    self._first_wait_over = True
+                    self.stats.first_inputs_timeouts += 1
+                else:
+                    self.stats.odom_timeouts += 1
             self._waiting.popleft()
-            self._process(stamp_ns, image_msg, det_msg)
+            self._process(stamp_ns, image_msg, det_rows)
 
-    def _needs_odom(self, stamp_ns: int) -> bool:
+    def _missing_first_inputs(self) -> bool:
+        """No camera_info or no odometry has come yet."""
+        return self._calibration is None or self._poses.span is None
+
+    def _needs_inputs(self, stamp_ns: int) -> bool:
+        """Whether a frame should wait for its calibration inputs: the first camera_info and odometry (until one
+        wait for them has run out: a stream without them does not wait again), or the odometry after its stamp."""
+        if not (self.settings.calibrate and self.settings.odom_wait > 0):
+            return False
+        if self._missing_first_inputs():
+            return not self._first_wait_over
         span = self._poses.span
-        return (self.settings.calibrate and self.settings.odom_wait > 0 and self._camera is not None
-                and span is not None and span[1] < stamp_ns / NS)
+        return self._camera is not None and span is not None and span[1] < stamp_ns / NS
 
     def _on_camera_info(self, msg: Any) -> None:
         self.stats.tick("camera_info", time.monotonic())
@@ -204,6 +218,8 @@ class StmotNode(Node):
         if calib != self._calibration:
             self._calibration = calib
             self._camera = self._camera_model(calib)
+        if self._waiting:
+            self._release()
 
     def _on_tf_static(self, msg: Any) -> None:
         mount = camera_mount(msg, self._camera_frame)
@@ -246,14 +262,14 @@ class StmotNode(Node):
             self._release()
 
     # ------------------------------------------------------------------ one frame
-    def _process(self, stamp_ns: int, image_msg: Any, det_msg: Any) -> None:
+    def _process(self, stamp_ns: int, image_msg: Any, det_rows: tuple[DetectionRows, int]) -> None:
         t0 = time.perf_counter()
         self._last_frame_ns = stamp_ns
         image = self._decode(image_msg)
         if image is None and (self.tracker.config.spatial or self.tracker.config.temporal):
             self.stats.drop("bad_image")
             return
-        dets = self._detections(det_msg)
+        dets = self._detections(det_rows)
         camera, pose = self._calibration_inputs(stamp_ns)
         self.tracker.step(FrameInput(dets, image, camera, pose))
         if self._flushed:
@@ -381,7 +397,8 @@ class StmotNode(Node):
                       unpaired_images=sc.unpaired_images, unpaired_detections=sc.unpaired_detections,
                       late=sc.late, overflow=sc.overflow, resets=st.resets,
                       output_lag_frames=self._lagged.lag, early_flushes=st.early_flushes,
-                      odom_wait_timeouts=st.odom_timeouts,
+                      odom_wait_timeouts=st.odom_timeouts, first_inputs_wait_timeouts=st.first_inputs_timeouts,
+                      waiting_frames=len(self._waiting),
                       calibrated=self._camera is not None and len(self._poses) > 0)
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
         level, message = self._health(values)

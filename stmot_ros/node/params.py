@@ -65,8 +65,9 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "max_odom_gap": FieldSpec("Largest odometry gap (s) interpolated across; beyond it calibration is skipped "
                               "for the frame.", 0.001, 60.0),
     "odom_wait": FieldSpec("With calibration: a frame waits at most this long (s, wall time) for an odometry sample "
-                           "at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated; "
-                           "0 never waits.", 0.0, 5.0),
+                           "at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, "
+                           "and the first frames for the first camera_info and odometry (once in vain: not "
+                           "again); 0 never waits.", 0.0, 5.0),
     "publish_markers": FieldSpec("Publish tracks/markers (MarkerArray in the odom frame) when calibrated."),
     "publish_debug_image": FieldSpec("Publish tracks/image, the input image annotated with the tracks."),
     "diagnostics_period": FieldSpec("Period of /diagnostics (s).", 0.05, 60.0),

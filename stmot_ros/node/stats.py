@@ -60,6 +60,7 @@ class NodeStats:
     resets: int = 0
     early_flushes: int = 0
     odom_timeouts: int = 0
+    first_inputs_timeouts: int = 0
 
     def tick(self, topic: str, now: float) -> None:
         self.rates.setdefault(topic, RateMeter()).tick(now)

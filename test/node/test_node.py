@@ -217,6 +217,64 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
         assert markers[-1].markers[0].header.frame_id == "odom"
 
 
+CALIB_ARGS = ["-p", "calibrate:=true", "-p", "preset:=online", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2",
+              "-r", "image:=/image", "-r", "detections:=/detections", "-r", "tracks:=/tracks",
+              "-r", "camera_info:=/camera_info", "-r", "odom:=/odom"]
+
+
+def _diag(h, key: str, value: str) -> bool:  # type: ignore[no-untyped-def]
+    from msg_adapters.diagnostics import diagnostic_values
+    return any(diagnostic_values(d)[2].get(key) == value for d in h.diagnostics)
+
+
+@pytest.mark.parametrize("late", ["camera_info", "odom", "never"])
+def test_first_frame_waits_for_the_first_camera_info_and_odometry(tmp_path: Path, late: str) -> None:
+    """A frame that arrives before any camera_info waits for it (up to odom_wait) and is calibrated; a stream
+    without camera_info waits once, then runs uncalibrated without waiting again. Odometry alike."""
+    from msg_adapters.camera import CameraCalibration, camera_info
+    from msg_adapters.geometry import odometry
+    from test.ros_env import wait_for_subscriptions
+    calib = CameraCalibration(320, 240, (160.0, 0.0, 160.0, 0.0, 160.0, 120.0, 0.0, 0.0, 1.0))
+    camera_info_comes = late != "never"
+    wait = "5.0" if camera_info_comes else "0.3"  # long enough not to run out while the test publishes
+    with claim_domain() as claim, node_process(claim, [*CALIB_ARGS, "-p", f"odom_wait:={wait}"],
+                                               tmp_path / "node.log"), harness(claim) as h:
+        h.wait_ready()
+        wait_for_subscriptions(h.pub_info, executor=h.executor)
+        wait_for_subscriptions(h.pub_odom, executor=h.executor)
+
+        def odom() -> None:
+            h.pub_odom.publish(odometry(h.f, T0 - PERIOD, "odom", "base_link", 0.0, 0.0, 0.0))
+            h.pub_odom.publish(odometry(h.f, T0 + 30 * PERIOD, "odom", "base_link", 0.0, 0.0, 0.0))
+        if late == "odom":
+            h.pub_info.publish(camera_info(h.f, T0, "camera", calib))
+        else:
+            odom()
+        img, boxes = scene_frame(0)
+        h.publish_frame(T0, img, boxes)
+        if camera_info_comes:  # the frame is in and waits: received, not processed
+            h.spin_until(lambda: _diag(h, "waiting_frames", "1"), what=f"frame 0 waiting for {late}")
+            assert not _diag(h, "frames", "1")
+            if late == "odom":
+                odom()
+            else:
+                h.pub_info.publish(camera_info(h.f, T0, "camera", calib))
+        _run_frames(h, range(1, 12))
+        h.spin_until(lambda: _diag(h, "frames", "12"), what="diagnostics of 12 frames")
+        assert T0 in h.tracks, "frame 0 was not published"
+        last = h.tracks[T0 + 11 * PERIOD]
+        placed = [d.results[0].pose.pose.position.x != 0.0 for d in last.detections]
+        log = (tmp_path / "node.log").read_text()
+        if camera_info_comes:
+            assert placed and all(placed), "tracks without world positions: calibration was off"
+            assert "no camera_info received" not in log and "no odometry received" not in log
+            assert _diag(h, "first_inputs_wait_timeouts", "0")
+        else:
+            assert placed and not any(placed)
+            assert log.count("no camera_info received") == 1
+            assert _diag(h, "first_inputs_wait_timeouts", "1")
+
+
 def test_output_lag_publishes_each_frame_late_with_its_own_stamp_then_flushes(tmp_path: Path) -> None:
     """Default preset: output_lag 5, min_hits 6. Frame k's tracks come after frame k+5 went in, back-filled from
     the first frame; the last 5 come after flush_timeout without frames; a resumed stream counts the flush."""
