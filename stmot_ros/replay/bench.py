@@ -2,6 +2,7 @@
 
     python -m stmot_ros.replay.bench throughput [--frames 300] [--window 4]   # --rate 0, 640x480 bgr8 images
     python -m stmot_ros.replay.bench latency [--frames 200] [--hz 20]        # 1920x1080 bgr8, with/without SHM
+    python -m stmot_ros.replay.bench roundtrip [--frames 600]                # the floor under lockstep
 
 * ``throughput`` writes a bag of ``--frames`` 640x480 bgr8 ``sensor_msgs/Image`` messages, starts a subscriber
   process (raw, reliable, keep last 10, which only counts), and plays the bag with ``stmot replay --rate 0
@@ -12,6 +13,11 @@
   its receive time (one clock: ``time.time_ns`` on one machine; the figure includes one 6 MB copy into
   ``bytes`` on the publishing side, which the player does not make); p50 / p99 / max in ms, once with both
   processes using ``config/fastdds_shm.xml`` and once with Fast DDS defaults. Reliable, keep last 10.
+* ``roundtrip`` is lockstep with nothing in between: this process publishes a 100 KB CompressedImage and an
+  empty Detection2DArray (raw, as the player does), an echo process (``rclpy.spin``, raw subscriptions) sends the
+  array straight back, and the next pair goes out when it is received (spun in this process's main thread, no
+  hand-over between threads); p10 / p50 / p90 of the round trip in us over ``--frames`` (the first 50 left
+  out). It is the least ROS transport can add to a lockstep frame; ``benchmarks/node_latency.py`` compares.
 
 Both use ``ROS_DOMAIN_ID`` from ``--domain`` (default 42) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 """
@@ -172,12 +178,95 @@ def latency(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def _echo(args: argparse.Namespace) -> int:
+    """Child of ``roundtrip``: send each /rt/dets message back on /rt/out."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CompressedImage
+    from vision_msgs.msg import Detection2DArray
+
+    rclpy.init()
+    node = rclpy.create_node("bench_echo")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    out = node.create_publisher(Detection2DArray, "/rt/out", qos)
+    node.create_subscription(CompressedImage, "/rt/image", lambda raw: None, qos, raw=True)
+    node.create_subscription(Detection2DArray, "/rt/dets", out.publish, qos, raw=True)
+    print("ready", flush=True)
+    from rclpy.executors import ExternalShutdownException
+    deadline = time.monotonic() + args.timeout
+    try:
+        while time.monotonic() < deadline and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (ExternalShutdownException, KeyboardInterrupt):  # stopped by the parent (SIGTERM)
+        pass
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def roundtrip(args: argparse.Namespace) -> dict[str, Any]:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import CompressedImage
+    from vision_msgs.msg import Detection2DArray
+
+    env = _env(args.domain, profile=True)
+    echo = subprocess.Popen([sys.executable, "-m", "stmot_ros.replay.bench", "_echo", "--timeout",
+                             str(args.timeout)], env=env, stdout=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    try:
+        assert echo.stdout is not None
+        if echo.stdout.readline().strip() != "ready":
+            raise RuntimeError("bench echo did not start")
+        os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
+                                               "FASTRTPS_DEFAULT_PROFILES_FILE")})
+        rclpy.init(context=context)
+        node = rclpy.create_node("bench_ping", context=context)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        pub_image = node.create_publisher(CompressedImage, "/rt/image", qos)
+        pub_dets = node.create_publisher(Detection2DArray, "/rt/dets", qos)
+        got: list[float] = []
+        sub = node.create_subscription(Detection2DArray, "/rt/out", lambda raw: got.append(time.perf_counter()),
+                                       qos, raw=True)
+        deadline = time.monotonic() + 30
+        while min(pub_image.get_subscription_count(), pub_dets.get_subscription_count(),
+                  sub.get_publisher_count()) < 1:
+            if time.monotonic() > deadline:
+                raise RuntimeError("bench echo: no match within 30 s")
+            ex.spin_once(timeout_sec=0.05)
+        image = serialize_message(CompressedImage(format="jpeg", data=bytes(100_000)))
+        dets = serialize_message(Detection2DArray())
+        rtt = []
+        for _ in range(args.frames + 50):
+            t0, k = time.perf_counter(), len(got)
+            pub_image.publish(image)
+            pub_dets.publish(dets)
+            while len(got) == k:
+                ex.spin_once(timeout_sec=1.0)
+                if time.perf_counter() - t0 > 10:
+                    raise RuntimeError("bench echo: no reply within 10 s")
+            rtt.append(1e6 * (got[-1] - t0))
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+        echo.terminate()
+        echo.wait(timeout=10)
+    rtt = sorted(rtt[50:])
+    return {"n": len(rtt), "p10_us": rtt[len(rtt) // 10], "p50_us": rtt[len(rtt) // 2],
+            "p90_us": rtt[9 * len(rtt) // 10]}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m stmot_ros.replay.bench", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="what", required=True)
-    for name in ("throughput", "latency"):
+    for name in ("throughput", "latency", "roundtrip"):
         s = sub.add_parser(name)
-        s.add_argument("--frames", type=int, default=300 if name == "throughput" else 200)
+        s.add_argument("--frames", type=int, default={"throughput": 300, "latency": 200, "roundtrip": 600}[name])
         s.add_argument("--domain", type=int, default=42)
         s.add_argument("--timeout", type=float, default=300.0)
     sub.choices["throughput"].add_argument("--window", type=int, default=4)
@@ -185,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
     sub.choices["latency"].add_argument("--hz", type=float, default=20.0)
     s = sub.add_parser(SUB)
     s.add_argument("--count", type=int, required=True)
+    s.add_argument("--timeout", type=float, default=300.0)
+    s = sub.add_parser("_echo")
     s.add_argument("--timeout", type=float, default=300.0)
     s = sub.add_parser("_pub")
     s.add_argument("--count", type=int, required=True)
@@ -194,7 +285,9 @@ def main(argv: list[str] | None = None) -> int:
         return _subscriber(args)
     if args.what == "_pub":
         return _publisher(args)
-    result = throughput(args) if args.what == "throughput" else latency(args)
+    if args.what == "_echo":
+        return _echo(args)
+    result = {"throughput": throughput, "latency": latency, "roundtrip": roundtrip}[args.what](args)
     print(json.dumps(result, indent=2))
     return 0
 
