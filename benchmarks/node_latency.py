@@ -14,7 +14,8 @@ For each sequence and each transport (compressed JPEG passthrough, raw bgr8):
   (tracker only and with image decoding), medians of 5 interleaved repeats (``--repeats``); the ratio is the
   cost of ROS transport, and the range of the repeats' own ratios shows the machine's noise.
 The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), the ``online``
-preset (a frame's own tracks; the default preset holds them back 5 frames), reliable QoS and calibration off (MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
+preset (a frame's own tracks; the default preset holds them back 5 frames), reliable QoS and calibration off
+(MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
 """
 from __future__ import annotations
 
@@ -189,7 +190,8 @@ def main() -> int:
                 results[f"{name}/{transport}"] = {**lat, **thr}
                 r = results[f"{name}/{transport}"]
                 print(f"{name:<15} {transport:<10} latency p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms "
-                      f"max {r['max_ms']:6.2f} ms (first frames {r['first_frames_ms']}) (period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
+                      f"max {r['max_ms']:6.2f} ms (first frames {r['first_frames_ms']}) "
+                      f"(period {r['period_ms']:.1f} ms, drops {r['drops']}/{r['frames']})  lockstep "
                       f"{r['replay_lockstep_fps']:6.1f} fps (pipelined {r['replay_lockstep_pipelined_fps']:6.1f}) vs "
                       f"track {r['track_fps_with_decoding']:6.1f} fps (ratio {r['ratio_vs_track_with_decoding']:.2f} "
                       f"[{r['ratio_per_repeat_range'][0]:.2f}-{r['ratio_per_repeat_range'][1]:.2f}], "

@@ -19,7 +19,7 @@ LARGE_BUFFER_BYTES = 64 << 20                  # an image of up to 64 MB is serv
 TRIM_BYTES = 2 * LARGE_BUFFER_BYTES            # free heap kept by the process before glibc gives it back
 PREFAULT_CHUNK_BYTES = 16 << 20                # prefault_heap touches the heap in chunks of this size
 PREFAULT_MAX_BYTES = TRIM_BYTES - PREFAULT_CHUNK_BYTES  # more would be trimmed away as soon as it is freed
-PREFAULT_DEFAULT_MB = 96  # default of the node (prefault_mb) and the player (--prefault-mb): copies of a few 1080p frames
+PREFAULT_DEFAULT_MB = 96  # the node's prefault_mb and the player's --prefault-mb: copies of a few 1080p frames
 
 
 def reuse_large_buffers() -> bool:

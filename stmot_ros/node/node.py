@@ -16,9 +16,12 @@ published (counted as ``early_flushes`` when the stream then resumes: those fram
 Each detection array is paired with the image of the same stamp (or within ``sync_slop``) by
 :class:`~stmot_ros.node.sync.StampSynchronizer`; odometry goes into a bounded pose buffer and the ego pose at
 the image stamp is interpolated (paper eq. 1); a frame waits up to ``odom_wait`` s for the odometry sample
-after its stamp, so that the pose is interpolated between the two samples around it, not extrapolated. Frames are processed in stamp order in the subscription
-callbacks (single-threaded executor). Message layouts are handled by ``msg_adapters`` only. Bad input never
-stops the node: it is counted, reported in /diagnostics and logged (throttled).
+after its stamp, so that the pose is interpolated between the two samples around it, not extrapolated, and the
+first frames wait as long for the first camera_info and odometry (once in vain, frames no longer wait for them).
+Frames are processed in stamp order in the subscription callbacks (single-threaded executor); the detections are
+read from their serialized bytes (:mod:`msg_adapters.cdr_reader`). Message layouts are handled by
+``msg_adapters`` only. Bad input never stops the node: it is counted, reported in /diagnostics and logged
+(throttled).
 """
 from __future__ import annotations
 
@@ -98,7 +101,7 @@ class StmotNode(Node):
         self._last_frame_ns: int | None = None
         self._published_ids: set[int] = set()
         self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
-        self._waiting: deque[tuple[int, Any, Any, float]] = deque()  # paired frames waiting for odometry
+        self._waiting: deque[tuple[int, Any, Any, float]] = deque()  # paired frames waiting for calibration inputs
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
         self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
