@@ -56,7 +56,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import rclpy
 from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -185,29 +187,48 @@ class PlayReport:
 
 
 class _Lockstep:
-    """Frames of the lockstep topic, and the output stamps seen so far (filled by the spin thread)."""
+    """Frames of the lockstep topic, and the output stamps seen so far.
+
+    The output subscription lives on a node of its own whose executor the main thread spins while it waits for
+    a frame's output, so that the output wakes the thread that publishes the next frame directly: handing it
+    over from the session's spin thread cost 0.2-0.25 ms per frame (``benchmarks/node_latency.py``)."""
 
     def __init__(self, topic: PlayedTopic, output: str, frames: dict[Stamp, int]) -> None:
         self.topic = topic
         self.output = output
         self.frames = frames                  # stamp -> frame index (order in the bag)
-        self.cond = threading.Condition()
         self.seen: set[Stamp] = set()
+        self.received = 0                     # output messages taken, over all passes
         self.pending: dict[Stamp, int] = {}   # started frames whose output has not been waited for
         self.highest = -1                     # highest frame index started
+        self.node: Node | None = None
+        self.executor: SingleThreadedExecutor | None = None
         self.subscription: Any = None
 
     def on_output(self, raw: bytes) -> None:
-        stamp = header_stamp(raw)
-        with self.cond:
-            self.seen.add(stamp)
-            self.cond.notify_all()
+        self.seen.add(header_stamp(raw))
+        self.received += 1
 
     def reset(self) -> None:
-        with self.cond:
-            self.seen.clear()
+        self.seen.clear()
         self.pending.clear()
         self.highest = -1
+
+    def open(self, beside: Node) -> Node:
+        """Create the lockstep node and its executor in the context of ``beside``; returns the node."""
+        self.node = rclpy.create_node(f"{beside.get_name()}_lockstep", namespace=beside.get_namespace(),
+                                      context=beside.context, start_parameter_services=False, enable_rosout=False)
+        self.executor = SingleThreadedExecutor(context=beside.context)
+        self.executor.add_node(self.node)
+        return self.node
+
+    def close(self) -> None:
+        if self.executor is not None and self.node is not None:
+            self.executor.remove_node(self.node)
+            self.executor.shutdown(timeout_sec=1.0)
+        if self.node is not None:
+            self.node.destroy_node()  # with its subscription
+        self.node = self.executor = self.subscription = None
 
 
 class _Player:
@@ -313,7 +334,7 @@ class _Player:
         cls = message_class(msgtype, where=f"lockstep output topic {lock.output}")
         if not has_header(cls):
             raise ReplayError(f"lockstep output topic {lock.output}: type {msgtype} has no std_msgs/Header")
-        lock.subscription = node.create_subscription(
+        lock.subscription = lock.open(node).create_subscription(
             cls, lock.output, lock.on_output, subscription_qos([i.qos_profile for i in infos], 100), raw=True)
         while lock.subscription.get_publisher_count() < len(infos):
             if time.monotonic() >= deadline or self.stop.is_set():
@@ -377,18 +398,18 @@ class _Player:
             if k >= index:
                 continue
             deadline = time.monotonic() + self.opt.lockstep_timeout
-            with lock.cond:
-                while stamp not in lock.seen:
-                    if self.stop.is_set():
-                        return False
-                    remaining = deadline - time.monotonic()
-                    if remaining <= 0:
-                        raise ReplayError(
-                            f"lockstep: no message with header stamp {stamp[0]}.{stamp[1]:09d} arrived on "
-                            f"{lock.output} within {self.opt.lockstep_timeout:.1f} s after frame {k + 1} of "
-                            f"{len(lock.frames)} ({lock.topic.name} and the messages sharing its stamp) was "
-                            f"published (bag {self.bag})")
-                    lock.cond.wait(min(POLL * 5, remaining))
+            while stamp not in lock.seen:
+                if self.stop.is_set():
+                    return False
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise ReplayError(
+                        f"lockstep: no message with header stamp {stamp[0]}.{stamp[1]:09d} arrived on "
+                        f"{lock.output} within {self.opt.lockstep_timeout:.1f} s after frame {k + 1} of "
+                        f"{len(lock.frames)} ({lock.topic.name} and the messages sharing its stamp) was "
+                        f"published (bag {self.bag})")
+                assert lock.executor is not None
+                lock.executor.spin_once(timeout_sec=min(POLL * 5, remaining))
             self.session.check()
             del lock.pending[stamp]
             self.report.frames += 1
@@ -529,9 +550,8 @@ class _Player:
             if pub is not None:
                 node.destroy_publisher(pub)
         self.pubs, self.clock_pub = {}, None
-        if self.lock is not None and self.lock.subscription is not None:
-            node.destroy_subscription(self.lock.subscription)
-            self.lock.subscription = None
+        if self.lock is not None:
+            self.lock.close()
 
     def run(self) -> PlayReport:
         self.recorder: Recorder | None = None
@@ -574,6 +594,8 @@ class _Player:
         self.report.wall_s = time.monotonic() - self.t0
         if not self.report.interrupted:
             self._drain()
+            if self.recorder is not None and self.lock is not None:  # the outputs seen here, recorded there too
+                self.recorder.wait_count(self.lock.output, self.lock.received, timeout=10.0, stop=self.stop)
             if self.recorder is not None:
                 self.recorder.wait_idle(opt.record_idle, timeout=max(opt.record_idle * 10, 10.0), stop=self.stop)
 

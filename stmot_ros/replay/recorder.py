@@ -235,6 +235,18 @@ class Recorder:
             self._session.check()
             time.sleep(min(POLL, max(0.0, idle - self.idle_for())))
 
+    def wait_count(self, topic: str, count: int, timeout: float, stop: threading.Event | None = None) -> bool:
+        """Return True once ``count`` messages of ``topic`` are written; False after ``timeout`` s or on ``stop``
+        (or when ``topic`` is not recorded)."""
+        t = self._topics.get(topic)
+        deadline = time.monotonic() + timeout
+        while t is not None and t.count < count:
+            self._session.check()
+            if time.monotonic() >= deadline or (stop and stop.is_set()):
+                return False
+            time.sleep(POLL / 10)
+        return t is not None
+
     def check(self) -> None:
         """Raise an error that a recording callback hit (e.g. a full disk), in the calling thread."""
         self._session.check()
