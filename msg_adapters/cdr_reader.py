@@ -117,9 +117,3 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
                          np.array(scores, dtype=np.float64), tuple(class_ids), tuple(ids))
     return rows, n - len(boxes)
 
-
-def header_stamp_ns(data: bytes | bytearray | memoryview) -> int:
-    """The header stamp (ns) of a serialized message whose first field is a ``std_msgs/Header``."""
-    c = _cursor(data)
-    sec, nanosec = c._take(c.stamp, 4)
-    return sec * 1_000_000_000 + nanosec

@@ -27,9 +27,12 @@ stamp of each earlier frame but the ``lockstep_ahead`` newest has arrived on ``l
 ``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
 reliable as for ``rate == 0``. A frame's messages skip the acknowledgement window (its output confirms them;
 the history holds the ``lockstep_ahead + 1`` frames in flight); messages without a header, or with a stamp of no
-frame, go out in order through the window, without waiting for outputs. ``lockstep_ahead`` must be at least the node's output lag (5 in its default preset;
-fewer stalls each frame until the node's flush timeout); one more keeps the next frame queued at the node while
-it works on the current one (pipelined, still lossless and in order). With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock.
+frame, go out in order through the window, without waiting for outputs. ``lockstep_ahead`` must be at least the
+node's output lag (5 in its default preset; fewer stalls each frame until the node's flush timeout); one more
+keeps the next frame queued at the node while it works on the current one (pipelined, still lossless and in
+order). With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock. The outputs are taken by
+the main thread itself, on a node of its own (:class:`_Lockstep`); a recording of the output topic is waited for
+until it holds every output the lockstep saw.
 
 **Clock.** With ``clock_hz``, ``/clock`` (rosgraph_msgs/Clock, best effort, keep last 1 as ``ros2 bag play``)
 carries the playback time (the bag's log time): at ``clock_hz`` when ``rate > 0`` (also when the playback

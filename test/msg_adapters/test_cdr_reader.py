@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from msg_adapters.cdr import Detection2DArrayEncoder
-from msg_adapters.cdr_reader import detection_rows_from_cdr, header_stamp_ns
+from msg_adapters.cdr_reader import detection_rows_from_cdr
 from msg_adapters.errors import AdapterError
 from msg_adapters.factory import RosbagsFactory
 from msg_adapters.typestore import typestore
@@ -70,7 +70,6 @@ def test_reader_matches_the_deserialized_message(little_endian: bool) -> None:
         want, want_bad = valid_detection_rows(msg)
         same_rows(got, want)
         assert bad == want_bad
-        assert header_stamp_ns(raw) == want.stamp_ns
         dropped += bad
     assert dropped > 20  # the invalid rows were exercised
 
