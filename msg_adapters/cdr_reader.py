@@ -3,9 +3,9 @@
 The mirror of :class:`msg_adapters.cdr.Detection2DArrayEncoder` for the node's hot path: rclpy turns every
 Detection2D into Python objects (a header, a result with a 36-float covariance, a box; ~0.4 ms for ten
 detections) although the tracker needs four floats and a score of each. :func:`detection_rows_from_cdr` reads
-those from the bytes a ``raw=True`` subscription hands over (or a bag's record) in ~2 us per detection and gives
-the same :class:`~msg_adapters.vision.DetectionRows` as :func:`~msg_adapters.vision.valid_detection_rows` does
-for the deserialized message (``test/msg_adapters/test_cdr_reader.py`` checks this on random messages).
+those from the bytes a ``raw=True`` subscription hands over (or a bag's record), ~20 us for six detections, and
+gives the same :class:`~msg_adapters.vision.DetectionRows` as :func:`~msg_adapters.vision.valid_detection_rows`
+does for the deserialized message (``test/msg_adapters/test_cdr_reader.py`` checks this on random messages).
 
 Format: an encapsulation header (``00 01``: CDR little endian, ``00 00``: big endian; XCDR1), then classic
 alignment relative to the end of that header, as rmw_fastrtps and rosbags write it.
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 import numpy as np
 
@@ -22,59 +23,57 @@ from msg_adapters.vision import DetectionRows
 
 _POSE_WITH_COVARIANCE = 8 * (3 + 4 + 36)  # position, orientation, covariance: float64
 _BBOX_DOUBLES = 5                         # center.position.x, .y, center.theta, size_x, size_y
+_DETECTION_MIN = 4 + 4 + 4 + 4 + 8 * _BBOX_DOUBLES + 4  # stamp, frame_id, results, bbox, id: the least bytes
+_RESULT_MIN = 4 + 8 + _POSE_WITH_COVARIANCE
 
 
-class _Cursor:
-    """Reads CDR primitives from ``data`` at ``pos`` (an offset from the CDR origin, after the 4-byte header)."""
+class _Order:
+    """The structs of one byte order."""
 
-    __slots__ = ("data", "pos", "end", "u32", "stamp", "f64", "bbox")
+    __slots__ = ("u32", "stamp", "f64", "bbox")
 
-    def __init__(self, data: bytes | bytearray | memoryview, little: bool) -> None:
-        self.data = memoryview(data)[4:]
-        self.pos = 0
-        self.end = len(self.data)
-        e = "<" if little else ">"
+    def __init__(self, e: str) -> None:
         self.u32, self.stamp = struct.Struct(e + "I"), struct.Struct(e + "iI")
         self.f64, self.bbox = struct.Struct(e + "d"), struct.Struct(e + f"{_BBOX_DOUBLES}d")
 
-    def _take(self, st: struct.Struct, align: int) -> tuple:
-        self.pos += -self.pos % align
-        if self.pos + st.size > self.end:
-            raise AdapterError(f"Detection2DArray: truncated at byte {self.pos + 4} of {self.end + 4}")
-        out = st.unpack_from(self.data, self.pos)
-        self.pos += st.size
-        return out
 
-    def count(self, what: str, min_size: int) -> int:
-        (n,) = self._take(self.u32, 4)
-        if n * min_size > self.end - self.pos:
-            raise AdapterError(f"Detection2DArray: {what} count {n} at byte {self.pos} exceeds the message "
-                               f"({self.end + 4} bytes)")
-        return n
-
-    def string(self, what: str) -> str:
-        n = self.count(what, 1)
-        if n == 0:
-            raise AdapterError(f"Detection2DArray: {what} at byte {self.pos} has no terminating NUL")
-        raw = bytes(self.data[self.pos:self.pos + n - 1])
-        self.pos += n
-        try:
-            return raw.decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise AdapterError(f"Detection2DArray: {what} at byte {self.pos - n + 4} is not UTF-8: {e}") from None
-
-    def skip(self, nbytes: int, align: int) -> None:
-        self.pos += -self.pos % align
-        if self.pos + nbytes > self.end:
-            raise AdapterError(f"Detection2DArray: truncated at byte {self.pos + 4} of {self.end + 4}")
-        self.pos += nbytes
+_ORDERS = {1: _Order("<"), 0: _Order(">")}  # by the second byte of the encapsulation header
 
 
-def _cursor(data: bytes | bytearray | memoryview) -> _Cursor:
-    head = bytes(memoryview(data)[:4])
-    if len(head) < 4 or head[0] != 0 or head[1] not in (0, 1):
-        raise AdapterError(f"Detection2DArray: not a CDR message (encapsulation header {head.hex() or 'missing'})")
-    return _Cursor(data, little=head[1] == 1)
+class _Bad(Exception):
+    """A read failed at ``pos`` (offset from the CDR origin); ``problem`` is said after the field's name."""
+
+    def __init__(self, pos: int, problem: str) -> None:
+        super().__init__(problem)
+        self.pos, self.problem = pos, problem
+
+
+def _string(data: memoryview, pos: int, end: int, u32: Any) -> tuple[str, int]:
+    """The string at ``pos`` (4-aligned length incl. NUL, bytes) and the offset after it."""
+    pos += -pos % 4
+    if pos + 4 > end:
+        raise _Bad(pos, "truncated")
+    (n,) = u32(data, pos)
+    pos += 4
+    if n == 0:
+        raise _Bad(pos - 4, "has no terminating NUL")
+    if pos + n > end:
+        raise _Bad(pos - 4, f"length {n} exceeds the message")
+    try:
+        return str(data[pos:pos + n - 1], "utf-8"), pos + n
+    except UnicodeDecodeError as e:
+        raise _Bad(pos, f"is not UTF-8: {e}") from None
+
+
+def _count(data: memoryview, pos: int, end: int, u32: Any, min_size: int) -> tuple[int, int]:
+    """A sequence length at ``pos`` (4-aligned) that the remaining bytes can hold, and the offset after it."""
+    pos += -pos % 4
+    if pos + 4 > end:
+        raise _Bad(pos, "truncated")
+    (n,) = u32(data, pos)
+    if n * min_size > end - pos - 4:
+        raise _Bad(pos, f"count {n} exceeds the message")
+    return n, pos + 4
 
 
 def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[DetectionRows, int]:
@@ -83,37 +82,70 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
     Boxes are tlwh pixels (from centre/size); a detection is left out when its box is non-finite or not of
     positive size, or its score (``results[0]``) is not finite; one without results has score 0 and class ``""``
     (as :func:`~msg_adapters.vision.valid_detection_rows`). ``data`` is not modified. AdapterError, naming the
-    byte offset, when the bytes are not a complete Detection2DArray.
+    field and its byte offset, when the bytes are not a complete Detection2DArray.
     """
-    c = _cursor(data)
-    sec, nanosec = c._take(c.stamp, 4)
-    frame_id = c.string("header.frame_id")
-    n = c.count("detections", 4 + 4 + 4 + 4 + 8 * _BBOX_DOUBLES + 4)
+    view = memoryview(data)
+    head = bytes(view[:4])
+    if len(head) < 4 or head[0] != 0 or head[1] not in _ORDERS:
+        raise AdapterError(f"Detection2DArray: not a CDR message (encapsulation header {head.hex() or 'missing'})")
+    order = _ORDERS[head[1]]
+    body = view[4:]
+    end = len(body)
+    u32, f64, bbox = order.u32.unpack_from, order.f64.unpack_from, order.bbox.unpack_from
+    isfinite = math.isfinite
     boxes: list[tuple[float, float, float, float]] = []
     scores: list[float] = []
     class_ids: list[str] = []
     ids: list[str] = []
-    for i in range(n):
-        c.skip(8, 4)                                   # header.stamp
-        c.string(f"detections[{i}].header.frame_id")
-        k = c.count(f"detections[{i}].results", 4 + 8 + _POSE_WITH_COVARIANCE)
-        score, class_id = 0.0, ""
-        for j in range(k):
-            name = c.string(f"detections[{i}].results[{j}].hypothesis.class_id")
-            (value,) = c._take(c.f64, 8)
-            c.skip(_POSE_WITH_COVARIANCE, 8)
-            if j == 0:
-                score, class_id = value, name
-        cx, cy, _theta, w, h = c._take(c.bbox, 8)
-        ident = c.string(f"detections[{i}].id")
-        box = (cx - w / 2.0, cy - h / 2.0, w, h)
-        if all(math.isfinite(v) for v in box) and w > 0 and h > 0 and math.isfinite(score):
-            boxes.append(box)
-            scores.append(score)
-            class_ids.append(class_id)
-            ids.append(ident)
+    field, i, j = "header.stamp", -1, -1   # what is read now, for the error message
+    try:
+        if end < 8:
+            raise _Bad(0, "truncated")
+        sec, nanosec = order.stamp.unpack_from(body, 0)
+        field = "header.frame_id"
+        frame_id, pos = _string(body, 8, end, u32)
+        field = "detections"
+        n, pos = _count(body, pos, end, u32, _DETECTION_MIN)
+        for i in range(n):
+            j = -1
+            field = "header.stamp"
+            pos += 8 + -pos % 4
+            field = "header.frame_id"
+            _, pos = _string(body, pos, end, u32)
+            field = "results"
+            k, pos = _count(body, pos, end, u32, _RESULT_MIN)
+            score, class_id = 0.0, ""
+            for j in range(k):
+                field = "hypothesis.class_id"
+                name, pos = _string(body, pos, end, u32)
+                field = "hypothesis.score, pose"
+                pos += -pos % 8
+                if pos + 8 + _POSE_WITH_COVARIANCE > end:
+                    raise _Bad(pos, "truncated")
+                if j == 0:
+                    (score,) = f64(body, pos)
+                    class_id = name
+                pos += 8 + _POSE_WITH_COVARIANCE
+            j = -1
+            field = "bbox"
+            pos += -pos % 8
+            if pos + 8 * _BBOX_DOUBLES > end:
+                raise _Bad(pos, "truncated")
+            cx, cy, _theta, w, h = bbox(body, pos)
+            pos += 8 * _BBOX_DOUBLES
+            field = "id"
+            ident, pos = _string(body, pos, end, u32)
+            x, y = cx - w / 2.0, cy - h / 2.0
+            if w > 0 and h > 0 and isfinite(x) and isfinite(y) and isfinite(w) and isfinite(h) \
+                    and isfinite(score):
+                boxes.append((x, y, w, h))
+                scores.append(score)
+                class_ids.append(class_id)
+                ids.append(ident)
+    except _Bad as e:
+        name = field if i < 0 else f"detections[{i}].{field}" if j < 0 else f"detections[{i}].results[{j}].{field}"
+        raise AdapterError(f"Detection2DArray: {name} at byte {e.pos + 4} of {end + 4}: {e.problem}") from None
     stamp_ns = sec * 1_000_000_000 + nanosec
     rows = DetectionRows(stamp_ns, frame_id, np.array(boxes, dtype=np.float64).reshape(-1, 4),
                          np.array(scores, dtype=np.float64), tuple(class_ids), tuple(ids))
     return rows, n - len(boxes)
-

@@ -93,7 +93,8 @@ def test_truncated_or_foreign_bytes_raise_adapter_error() -> None:
         msg = random_array(rng, f)
     raw = bytes(store.serialize_cdr(msg, DETECTION_ARRAY))
     for cut in range(len(raw)):
-        with pytest.raises(AdapterError, match="Detection2DArray"):
+        with pytest.raises(AdapterError, match=r"Detection2DArray: (not a CDR message|[\w\[\]., ]+ at byte \d+ of "
+                                               rf"{max(cut, 4)}: )"):
             detection_rows_from_cdr(raw[:cut])
     with pytest.raises(AdapterError, match="not a CDR message"):
         detection_rows_from_cdr(b"\x07\x07" + raw[2:])
@@ -103,3 +104,15 @@ def test_truncated_or_foreign_bytes_raise_adapter_error() -> None:
     huge[offset:offset + 4] = (2**31).to_bytes(4, "little")
     with pytest.raises(AdapterError, match="count"):
         detection_rows_from_cdr(bytes(huge))
+
+
+def test_errors_name_the_field_and_its_byte() -> None:
+    raw = bytearray(Detection2DArrayEncoder("cam", "car").encode(5, [[1.0, 2.0, 3.0, 4.0]], [0.5], ["7"]))
+    at = raw.rfind(b"7\x00") - 4  # detections[0].id: its length
+    raw[at:at + 4] = bytes(4)
+    with pytest.raises(AdapterError, match=rf"detections\[0\]\.id at byte {at} of {len(raw)}: has no terminating NUL"):
+        detection_rows_from_cdr(bytes(raw))
+    raw[at:at + 4] = (2).to_bytes(4, "little")
+    raw[at + 4] = 0xff  # not UTF-8
+    with pytest.raises(AdapterError, match=r"detections\[0\]\.id at byte \d+ of \d+: is not UTF-8"):
+        detection_rows_from_cdr(bytes(raw))
