@@ -38,6 +38,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -68,6 +69,15 @@ NS = 1_000_000_000
 TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame means the source restarted (bag loop)
 RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
 FLUSH_POLL_S = 0.05           # how often the output-lag flush timeout is checked (steady clock)
+
+
+class _Image(NamedTuple):
+    """An image as decoded on arrival: its camera frame id, BGR pixels (None when it did not decode) and the
+    decoding's duration (s, counted in the frame's processing time)."""
+
+    frame_id: str
+    pixels: np.ndarray | None
+    decode_s: float
 
 
 class _Frame(NamedTuple):
@@ -101,7 +111,7 @@ class StmotNode(Node):
         self._last_frame_ns: int | None = None
         self._published_ids: set[int] = set()
         self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
-        self._waiting: deque[tuple[int, Any, Any, float]] = deque()  # paired frames waiting for calibration inputs
+        self._waiting: deque[tuple[int, _Image, Any, float]] = deque()  # paired frames waiting for calibration inputs
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
         self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
@@ -122,7 +132,8 @@ class StmotNode(Node):
             self.create_subscription(Image, image_topic, self._on_image, in_qos)
         # raw: the bytes, read by msg_adapters.cdr_reader (rclpy's Python objects of a Detection2DArray cost ~0.4 ms
         # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection)
-        self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos, raw=True)
+        self._det_sub = self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos,
+                                                 raw=True)
         self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
         self.create_subscription(Odometry, "odom", self._on_odom, in_qos)
         if s.camera_from_tf:
@@ -148,7 +159,26 @@ class StmotNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_image(self, msg: Any) -> None:
         self.stats.tick("image", time.monotonic())
-        self._offer(header_ns(msg), msg, is_image=True)
+        # decoded now, not when paired: upstream, the detector is still busy with this image, and the decoding
+        # overlaps with it (and the message's buffer is let go at once)
+        t0 = time.perf_counter()
+        pixels = self._decode(msg)
+        self._offer(header_ns(msg), _Image(str(msg.header.frame_id), pixels, time.perf_counter() - t0), is_image=True)
+        self._take_waiting_detections()
+
+    def _take_waiting_detections(self) -> None:
+        """Handle the detection arrays that came in while the image was decoded now, as the executor would take
+        them (``Subscription.handle.take_message``) but without another pass of it (~0.1 ms per frame)."""
+        sub = self._det_sub
+        while True:
+            try:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            except InvalidHandle:  # destroyed: the node is shutting down
+                return
+            if taken is None:
+                return
+            self._on_detections(taken[0])
 
     def _on_detections(self, raw: bytes) -> None:
         self.stats.tick("detections", time.monotonic())
@@ -175,15 +205,15 @@ class StmotNode(Node):
                 self._restart = (max(newest, stamp), until)
         pairs = self._sync.add_image(stamp, msg) if is_image else self._sync.add_detections(stamp, msg)
         deadline = time.monotonic() + self.settings.odom_wait
-        for stamp_ns, image_msg, det_rows in pairs:
-            self._waiting.append((stamp_ns, image_msg, det_rows, deadline))
+        for stamp_ns, image, det_rows in pairs:
+            self._waiting.append((stamp_ns, image, det_rows, deadline))
         self._release()
 
     def _release(self, force: bool = False) -> None:
         """Process the paired frames in stamp order, each once the odometry has reached its stamp (so that eq. 1
         interpolates), its ``odom_wait`` is over, or calibration cannot apply anyway."""
         while self._waiting:
-            stamp_ns, image_msg, det_rows, deadline = self._waiting[0]
+            stamp_ns, image, det_rows, deadline = self._waiting[0]
             if not force and len(self._waiting) <= self.settings.sync_queue and self._needs_inputs(stamp_ns):
                 if time.monotonic() < deadline:
                     return
@@ -193,7 +223,7 @@ class StmotNode(Node):
                 else:
                     self.stats.odom_timeouts += 1
             self._waiting.popleft()
-            self._process(stamp_ns, image_msg, det_rows)
+            self._process(stamp_ns, image, det_rows)
 
     def _missing_first_inputs(self) -> bool:
         """No camera_info or no odometry has come yet."""
@@ -265,10 +295,10 @@ class StmotNode(Node):
             self._release()
 
     # ------------------------------------------------------------------ one frame
-    def _process(self, stamp_ns: int, image_msg: Any, det_rows: tuple[DetectionRows, int]) -> None:
+    def _process(self, stamp_ns: int, decoded: _Image, det_rows: tuple[DetectionRows, int]) -> None:
         t0 = time.perf_counter()
         self._last_frame_ns = stamp_ns
-        image = self._decode(image_msg)
+        image = decoded.pixels
         if image is None and (self.tracker.config.spatial or self.tracker.config.temporal):
             self.stats.drop("bad_image")
             return
@@ -278,13 +308,13 @@ class StmotNode(Node):
         if self._flushed:
             self.stats.early_flushes += 1
             self._flushed = False
-        frame = _Frame(stamp_ns, str(image_msg.header.frame_id),
+        frame = _Frame(stamp_ns, decoded.frame_id,
                        image if self.settings.publish_debug_image else None)
         for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs)
         self._last_frame_wall = time.monotonic()
         self.stats.frames += 1
-        self.stats.processing_ms.add(1000.0 * (time.perf_counter() - t0))
+        self.stats.processing_ms.add(1000.0 * (time.perf_counter() - t0 + decoded.decode_s))
 
     def _decode(self, msg: Any) -> np.ndarray | None:
         try:

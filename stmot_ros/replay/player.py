@@ -192,7 +192,7 @@ class PlayReport:
 class _Lockstep:
     """Frames of the lockstep topic, and the output stamps seen so far.
 
-    The output subscription lives on a node of its own whose executor the main thread spins while it waits for
+    The output subscription lives on a node of its own that the main thread waits on (:meth:`wait_output`) for
     a frame's output, so that the output wakes the thread that publishes the next frame directly: handing it
     over from the session's spin thread cost 0.2-0.25 ms per frame (``benchmarks/node_latency.py``)."""
 
@@ -207,10 +207,43 @@ class _Lockstep:
         self.node: Node | None = None
         self.executor: SingleThreadedExecutor | None = None
         self.subscription: Any = None
+        self._wait_set: Any = None
 
     def on_output(self, raw: bytes) -> None:
         self.seen.add(header_stamp(raw))
         self.received += 1
+
+    def wait_output(self, timeout_s: float) -> None:
+        """Take the outputs that have arrived; when none has, wait up to ``timeout_s`` for one and take it.
+
+        A wait set that holds the subscription alone, made once: an executor pass builds one from every entity
+        of its nodes each time, ~0.05 ms per frame. The executor (and its pass) serves when rclpy offers no
+        such wait set."""
+        if self._take():
+            return
+        ws = self._wait_set
+        if ws is None:
+            assert self.executor is not None
+            self.executor.spin_once(timeout_sec=timeout_s)
+            return
+        sub, node = self.subscription, self.node
+        assert sub is not None and node is not None
+        with node.context.handle, sub.handle:
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.wait(int(timeout_s * 1e9))
+        self._take()
+
+    def _take(self) -> bool:
+        sub, took = self.subscription, False
+        while sub is not None:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            self.on_output(taken[0])
+            took = True
+        return took
 
     def reset(self) -> None:
         self.seen.clear()
@@ -223,6 +256,12 @@ class _Lockstep:
                                       context=beside.context, start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=beside.context)
         self.executor.add_node(self.node)
+        try:
+            from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+            with beside.context.handle:
+                self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, beside.context.handle)
+        except (ImportError, AttributeError, TypeError):  # another rclpy: its executor's pass
+            self._wait_set = None
         return self.node
 
     def close(self) -> None:
@@ -231,7 +270,7 @@ class _Lockstep:
             self.executor.shutdown(timeout_sec=1.0)
         if self.node is not None:
             self.node.destroy_node()  # with its subscription
-        self.node = self.executor = self.subscription = None
+        self.node = self.executor = self.subscription = self._wait_set = None
 
 
 class _Player:
@@ -411,8 +450,7 @@ class _Player:
                         f"{lock.output} within {self.opt.lockstep_timeout:.1f} s after frame {k + 1} of "
                         f"{len(lock.frames)} ({lock.topic.name} and the messages sharing its stamp) was "
                         f"published (bag {self.bag})")
-                assert lock.executor is not None
-                lock.executor.spin_once(timeout_sec=min(POLL * 5, remaining))
+                lock.wait_output(min(POLL * 5, remaining))
             self.session.check()
             del lock.pending[stamp]
             self.report.frames += 1

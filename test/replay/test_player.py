@@ -214,3 +214,54 @@ def test_play_from_the_callers_node(bag30: BagInfo, ros_domain: DomainClaim) -> 
         assert {p.topic_name for p in host.publishers} == {"/parameter_events"}
         assert host.get_name() == "host"
         host.destroy_node()
+
+
+@pytest.mark.parametrize("own_wait_set", [True, False], ids=["wait-set", "executor"])
+def test_lockstep_output_wait_takes_every_output(ros_domain: DomainClaim, own_wait_set: bool) -> None:
+    """The lockstep's wait for outputs (its own wait set, or the executor where rclpy offers none) takes each
+    output once, also several that arrived together, and returns when none comes."""
+    import time
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from vision_msgs.msg import Detection2DArray
+
+    from stmot_ros.replay.player import _Lockstep
+
+    with rclpy_context(ros_domain.domain_id) as ctx:
+        beside = rclpy.create_node("lockstep_test", context=ctx)
+        lock = _Lockstep(None, "/out", {})  # type: ignore[arg-type]  # the played topic is not used here
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        lock.subscription = lock.open(beside).create_subscription(Detection2DArray, "/out", lock.on_output, qos,
+                                                                  raw=True)
+        assert lock._wait_set is not None  # this rclpy offers one
+        if not own_wait_set:
+            lock._wait_set = None
+        pub = beside.create_publisher(Detection2DArray, "/out", qos)
+        deadline = time.monotonic() + 10
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            lock.wait_output(0.01)
+        try:
+            def send(sec: int) -> None:
+                msg = Detection2DArray()
+                msg.header.stamp.sec = sec
+                pub.publish(serialize_message(msg))
+
+            def wait_for(stamps: set[tuple[int, int]]) -> None:
+                until = time.monotonic() + 10
+                while not stamps <= lock.seen and time.monotonic() < until:
+                    lock.wait_output(0.1)
+                assert stamps <= lock.seen
+
+            send(1)
+            wait_for({(1, 0)})
+            for sec in (2, 3, 4):
+                send(sec)
+            wait_for({(2, 0), (3, 0), (4, 0)})
+            assert lock.received == 4
+            lock.wait_output(0.05)  # nothing more comes: it returns
+            assert lock.received == 4
+        finally:
+            lock.close()
+            beside.destroy_node()
