@@ -1,20 +1,26 @@
-"""Direct CDR reader of ``vision_msgs/msg/Detection2DArray``: the rows a node needs, from the serialized bytes.
+"""Direct CDR readers for the node's hot path: what it needs of a message, from the serialized bytes.
 
-The mirror of :class:`msg_adapters.cdr.Detection2DArrayEncoder` for the node's hot path: rclpy turns every
-Detection2D into Python objects (a header, a result with a 36-float covariance, a box; ~0.4 ms for ten
+``vision_msgs/msg/Detection2DArray``, the mirror of :class:`msg_adapters.cdr.Detection2DArrayEncoder`: rclpy turns
+every Detection2D into Python objects (a header, a result with a 36-float covariance, a box; ~0.4 ms for ten
 detections) although the tracker needs four floats and a score of each. :func:`detection_rows_from_cdr` reads
 those from the bytes a ``raw=True`` subscription hands over (or a bag's record), ~20 us for six detections, and
 gives the same :class:`~msg_adapters.vision.DetectionRows` as :func:`~msg_adapters.vision.valid_detection_rows`
 does for the deserialized message (``test/msg_adapters/test_cdr_reader.py`` checks this on random messages).
 
+``sensor_msgs/msg/Image`` and ``sensor_msgs/msg/CompressedImage``: :func:`image_from_cdr` and
+:func:`compressed_image_from_cdr` give the fields with ``data`` a view into the bytes (nothing copied; rclpy's
+message copies the pixels twice, ~1.4 ms for a 1920x1080 bgr8 image); :mod:`msg_adapters.images` decodes them as
+it decodes the messages.
+
 Format: an encapsulation header (``00 01``: CDR little endian, ``00 00``: big endian; XCDR1), then classic
-alignment relative to the end of that header, as rmw_fastrtps and rosbags write it.
+alignment relative to the end of that header, as rmw_fastrtps and rosbags write it. Nothing here modifies
+``data``; malformed bytes raise AdapterError naming the message type, the field and its byte offset.
 """
 from __future__ import annotations
 
 import math
 import struct
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -76,6 +82,105 @@ def _count(data: memoryview, pos: int, end: int, u32: Any, min_size: int) -> tup
     return n, pos + 4
 
 
+def _open(data: bytes | bytearray | memoryview, what: str) -> tuple[_Order, memoryview]:
+    """The byte order's structs and the bytes after the encapsulation header."""
+    view = memoryview(data)
+    head = bytes(view[:4])
+    if len(head) < 4 or head[0] != 0 or head[1] not in _ORDERS:
+        raise AdapterError(f"{what}: not a CDR message (encapsulation header {head.hex() or 'missing'})")
+    return _ORDERS[head[1]], view[4:].cast("B")
+
+
+def _uint(body: memoryview, pos: int, end: int, st: struct.Struct) -> tuple[int, int]:
+    """An unsigned integer of ``st`` at ``pos`` (aligned to its size) and the offset after it."""
+    pos += -pos % st.size
+    if pos + st.size > end:
+        raise _Bad(pos, "truncated")
+    return st.unpack_from(body, pos)[0], pos + st.size
+
+
+def _header(body: memoryview, end: int, order: _Order) -> tuple[int, str, int]:
+    """std_msgs/Header at the origin: stamp (ns), frame_id and the offset after it; _Bad names no field."""
+    if end < 8:
+        raise _Bad(0, "truncated")
+    sec, nanosec = order.stamp.unpack_from(body, 0)
+    frame_id, pos = _string(body, 8, end, order.u32.unpack_from)
+    return sec * 1_000_000_000 + nanosec, frame_id, pos
+
+
+class RawImage(NamedTuple):
+    """The fields of a serialized ``sensor_msgs/msg/Image`` (the message's names): ``stamp_ns``, ``frame_id``,
+    ``height``, ``width`` (px), ``encoding``, ``is_bigendian``, ``step`` (bytes per row) and ``data``, a
+    read-only view into the serialized bytes."""
+
+    stamp_ns: int
+    frame_id: str
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: int
+    step: int
+    data: memoryview
+
+
+class RawCompressedImage(NamedTuple):
+    """The fields of a serialized ``sensor_msgs/msg/CompressedImage``: ``stamp_ns``, ``frame_id``, ``format``
+    and ``data`` (the encoded file), a read-only view into the serialized bytes."""
+
+    stamp_ns: int
+    frame_id: str
+    format: str
+    data: memoryview
+
+
+def _data(body: memoryview, pos: int, end: int, order: _Order) -> memoryview:
+    n, pos = _count(body, pos, end, order.u32.unpack_from, 1)
+    return body[pos:pos + n].toreadonly()
+
+
+_U8 = struct.Struct("B")
+
+
+def image_from_cdr(data: bytes | bytearray | memoryview) -> RawImage:
+    """The fields of a serialized ``sensor_msgs/msg/Image``; AdapterError when the bytes are not a complete one
+    (the pixels' consistency with the sizes is :func:`msg_adapters.images.image_to_bgr`'s to check)."""
+    order, body = _open(data, "Image")
+    end, field = len(body), "header"
+    try:
+        stamp_ns, frame_id, pos = _header(body, end, order)
+        field = "height"
+        height, pos = _uint(body, pos, end, order.u32)
+        field = "width"
+        width, pos = _uint(body, pos, end, order.u32)
+        field = "encoding"
+        encoding, pos = _string(body, pos, end, order.u32.unpack_from)
+        field = "is_bigendian"
+        big, pos = _uint(body, pos, end, _U8)
+        field = "step"
+        step, pos = _uint(body, pos, end, order.u32)
+        field = "data"
+        pixels = _data(body, pos, end, order)
+    except _Bad as e:
+        raise AdapterError(f"Image: {field} at byte {e.pos + 4} of {end + 4}: {e.problem}") from None
+    return RawImage(stamp_ns, frame_id, height, width, encoding, big, step, pixels)
+
+
+def compressed_image_from_cdr(data: bytes | bytearray | memoryview) -> RawCompressedImage:
+    """The fields of a serialized ``sensor_msgs/msg/CompressedImage``; AdapterError when the bytes are not a
+    complete one."""
+    order, body = _open(data, "CompressedImage")
+    end, field = len(body), "header"
+    try:
+        stamp_ns, frame_id, pos = _header(body, end, order)
+        field = "format"
+        fmt, pos = _string(body, pos, end, order.u32.unpack_from)
+        field = "data"
+        encoded = _data(body, pos, end, order)
+    except _Bad as e:
+        raise AdapterError(f"CompressedImage: {field} at byte {e.pos + 4} of {end + 4}: {e.problem}") from None
+    return RawCompressedImage(stamp_ns, frame_id, fmt, encoded)
+
+
 def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[DetectionRows, int]:
     """The valid rows of a serialized ``vision_msgs/msg/Detection2DArray`` and how many detections were left out.
 
@@ -84,12 +189,7 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
     (as :func:`~msg_adapters.vision.valid_detection_rows`). ``data`` is not modified. AdapterError, naming the
     field and its byte offset, when the bytes are not a complete Detection2DArray.
     """
-    view = memoryview(data)
-    head = bytes(view[:4])
-    if len(head) < 4 or head[0] != 0 or head[1] not in _ORDERS:
-        raise AdapterError(f"Detection2DArray: not a CDR message (encapsulation header {head.hex() or 'missing'})")
-    order = _ORDERS[head[1]]
-    body = view[4:]
+    order, body = _open(data, "Detection2DArray")
     end = len(body)
     u32, f64, bbox = order.u32.unpack_from, order.f64.unpack_from, order.bbox.unpack_from
     isfinite = math.isfinite

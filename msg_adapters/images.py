@@ -43,8 +43,10 @@ def compressed_image_bytes(msg: Any) -> bytes:
     return bytes(memoryview(msg.data).cast("B")) if not isinstance(msg.data, (list, tuple)) else bytes(msg.data)
 
 
-def image_to_bgr(msg: Any) -> np.ndarray:
-    """A new uint8 (H, W, 3) BGR array from an Image with encoding bgr8, rgb8 or mono8 (honours ``step``)."""
+def image_to_bgr(msg: Any, copy: bool = True) -> np.ndarray:
+    """A uint8 (H, W, 3) BGR array from an Image with encoding bgr8, rgb8 or mono8 (honours ``step``); also from
+    a :class:`~msg_adapters.cdr_reader.RawImage`. A new array, or with ``copy=False`` a read-only view of
+    ``msg.data`` where the encoding is bgr8 (for data the caller owns, such as a raw subscription's bytes)."""
     enc = str(msg.encoding)
     if enc not in _CHANNELS:
         raise AdapterError(f"Image.encoding {enc!r}: supported are {', '.join(_CHANNELS)}")
@@ -55,17 +57,23 @@ def image_to_bgr(msg: Any) -> np.ndarray:
         raise AdapterError(f"Image {w}x{h} {enc}: step {step} and {raw.size} data bytes are too small")
     rows = raw[: step * h].reshape(h, step)[:, : w * ch].reshape(h, w, ch)
     if enc == "bgr8":
-        return rows.copy()
+        if copy:
+            return rows.copy()
+        rows.flags.writeable = False
+        return rows
     if enc == "rgb8":
         return rows[:, :, ::-1].copy()
     return np.repeat(rows, 3, axis=2)
 
 
 def compressed_image_to_bgr(msg: Any) -> np.ndarray:
-    """A new uint8 (H, W, 3) BGR array decoded (OpenCV) from a CompressedImage; AdapterError if it fails."""
+    """A new uint8 (H, W, 3) BGR array decoded (OpenCV) from a CompressedImage (or a
+    :class:`~msg_adapters.cdr_reader.RawCompressedImage`); AdapterError if it fails. ``msg.data`` is read in
+    place, not copied."""
     import cv2
 
-    data = np.frombuffer(compressed_image_bytes(msg), dtype=np.uint8)
+    data = np.frombuffer(memoryview(msg.data).cast("B"), dtype=np.uint8) \
+        if not isinstance(msg.data, (list, tuple)) else np.array(msg.data, dtype=np.uint8)
     image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
     if image is None:
         raise AdapterError(f"CompressedImage ({str(msg.format)!r}, {data.size} bytes): does not decode")

@@ -18,10 +18,10 @@ Each detection array is paired with the image of the same stamp (or within ``syn
 the image stamp is interpolated (paper eq. 1); a frame waits up to ``odom_wait`` s for the odometry sample
 after its stamp, so that the pose is interpolated between the two samples around it, not extrapolated, and the
 first frames wait as long for the first camera_info and odometry (once in vain, frames no longer wait for them).
-Frames are processed in stamp order in the subscription callbacks (single-threaded executor); the detections are
-read from their serialized bytes (:mod:`msg_adapters.cdr_reader`). Message layouts are handled by
-``msg_adapters`` only. Bad input never stops the node: it is counted, reported in /diagnostics and logged
-(throttled).
+Frames are processed in stamp order in the subscription callbacks (single-threaded executor); images and
+detections are read from their serialized bytes (:mod:`msg_adapters.cdr_reader`), images decoded on arrival.
+Message layouts are handled by ``msg_adapters`` only. Bad input never stops the node: it is counted, reported in
+/diagnostics and logged (throttled).
 """
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from msg_adapters.camera import camera_info_calibration
 from msg_adapters.cdr import Detection2DArrayEncoder
-from msg_adapters.cdr_reader import detection_rows_from_cdr
+from msg_adapters.cdr_reader import compressed_image_from_cdr, detection_rows_from_cdr, image_from_cdr
 from msg_adapters.common import header_ns
 from msg_adapters.diagnostics import diagnostic_array
 from msg_adapters.errors import AdapterError
@@ -126,12 +126,13 @@ class StmotNode(Node):
         from visualization_msgs.msg import MarkerArray
         from diagnostic_msgs.msg import DiagnosticArray
         image_topic = self.resolve_topic_name("image")
-        if s.image_transport == "compressed":
-            self.create_subscription(CompressedImage, image_topic + "/compressed", self._on_image, in_qos)
-        else:
-            self.create_subscription(Image, image_topic, self._on_image, in_qos)
         # raw: the bytes, read by msg_adapters.cdr_reader (rclpy's Python objects of a Detection2DArray cost ~0.4 ms
-        # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection)
+        # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection; those of
+        # an Image copy its pixels twice, 1.4 ms for 1920x1080)
+        if s.image_transport == "compressed":
+            self.create_subscription(CompressedImage, image_topic + "/compressed", self._on_image, in_qos, raw=True)
+        else:
+            self.create_subscription(Image, image_topic, self._on_image, in_qos, raw=True)
         self._det_sub = self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos,
                                                  raw=True)
         self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
@@ -157,13 +158,20 @@ class StmotNode(Node):
             f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s)")
 
     # ------------------------------------------------------------------ inputs
-    def _on_image(self, msg: Any) -> None:
+    def _on_image(self, raw: bytes) -> None:
         self.stats.tick("image", time.monotonic())
-        # decoded now, not when paired: upstream, the detector is still busy with this image, and the decoding
-        # overlaps with it (and the message's buffer is let go at once)
         t0 = time.perf_counter()
+        try:
+            msg = compressed_image_from_cdr(raw) if self.settings.image_transport == "compressed" \
+                else image_from_cdr(raw)
+        except AdapterError as e:
+            self.stats.drop("bad_image")
+            self._warn("image_bytes", f"image message rejected: {e}")
+            return
+        # decoded now, not when paired: upstream, the detector is still busy with this image, and the decoding
+        # overlaps with it (and the message's bytes are let go at once)
         pixels = self._decode(msg)
-        self._offer(header_ns(msg), _Image(str(msg.header.frame_id), pixels, time.perf_counter() - t0), is_image=True)
+        self._offer(msg.stamp_ns, _Image(msg.frame_id, pixels, time.perf_counter() - t0), is_image=True)
         self._take_waiting_detections()
 
     def _take_waiting_detections(self) -> None:
@@ -320,7 +328,7 @@ class StmotNode(Node):
         try:
             if self.settings.image_transport == "compressed":
                 return compressed_image_to_bgr(msg)
-            return image_to_bgr(msg)
+            return image_to_bgr(msg, copy=False)  # bgr8: a view of the subscription's bytes, which the node owns
         except AdapterError as e:
             self._warn("image", f"image skipped: {e}")
             return None

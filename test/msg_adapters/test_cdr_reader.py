@@ -1,4 +1,5 @@
-"""The CDR reader gives what valid_detection_rows gives for the deserialized message, and rejects bad bytes."""
+"""The CDR readers give what the deserialized message gives (valid_detection_rows for detections, the fields for
+images), and reject bad bytes naming the field."""
 from __future__ import annotations
 
 from typing import Any
@@ -7,9 +8,11 @@ import numpy as np
 import pytest
 
 from msg_adapters.cdr import Detection2DArrayEncoder
-from msg_adapters.cdr_reader import detection_rows_from_cdr
+from msg_adapters.cdr_reader import compressed_image_from_cdr, detection_rows_from_cdr, image_from_cdr
 from msg_adapters.errors import AdapterError
 from msg_adapters.factory import RosbagsFactory
+from msg_adapters.images import COMPRESSED_IMAGE as COMPRESSED
+from msg_adapters.images import IMAGE, compressed_image_to_bgr, image_to_bgr
 from msg_adapters.typestore import typestore
 from msg_adapters.vision import DETECTION_ARRAY, DetectionRows, valid_detection_rows
 
@@ -116,3 +119,58 @@ def test_errors_name_the_field_and_its_byte() -> None:
     raw[at + 4] = 0xff  # not UTF-8
     with pytest.raises(AdapterError, match=r"detections\[0\]\.id at byte \d+ of \d+: is not UTF-8"):
         detection_rows_from_cdr(bytes(raw))
+
+
+def random_image(rng: np.random.Generator, f: RosbagsFactory, compressed: bool) -> Any:
+    stamp = f.new("builtin_interfaces/msg/Time", sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9)))
+    head = f.new("std_msgs/msg/Header", stamp=stamp, frame_id=TEXTS[rng.integers(len(TEXTS))])
+    data = f.uint8_array(rng.integers(0, 256, int(rng.integers(0, 40)), dtype=np.uint8))
+    if compressed:
+        return f.new(COMPRESSED, header=head, format=TEXTS[rng.integers(len(TEXTS))], data=data)
+    return f.new(IMAGE, header=head, height=int(rng.integers(0, 2**32)), width=int(rng.integers(0, 9)),
+                 encoding=TEXTS[rng.integers(len(TEXTS))], is_bigendian=int(rng.integers(0, 2)),
+                 step=int(rng.integers(0, 2**32)), data=data)
+
+
+@pytest.mark.parametrize("compressed", [False, True], ids=["Image", "CompressedImage"])
+@pytest.mark.parametrize("little_endian", [True, False])
+def test_image_readers_give_the_fields_of_the_message(compressed: bool, little_endian: bool) -> None:
+    f, store = RosbagsFactory(), typestore()
+    rng = np.random.default_rng(17)
+    msgtype = COMPRESSED if compressed else IMAGE
+    for _ in range(200):
+        msg = random_image(rng, f, compressed)
+        raw = bytes(store.serialize_cdr(msg, msgtype, little_endian=little_endian))
+        got = compressed_image_from_cdr(raw) if compressed else image_from_cdr(raw)
+        assert got.stamp_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert got.frame_id == msg.header.frame_id and bytes(got.data) == bytes(msg.data) and got.data.readonly
+        if compressed:
+            assert got.format == msg.format
+        else:
+            assert (got.height, got.width, got.encoding, got.is_bigendian, got.step) == \
+                (msg.height, msg.width, msg.encoding, msg.is_bigendian, msg.step)
+        for cut in range(len(raw)):
+            with pytest.raises(AdapterError, match=rf"^{msgtype.rsplit('/', 1)[1]}: "):
+                (compressed_image_from_cdr if compressed else image_from_cdr)(raw[:cut])
+
+
+def test_images_decode_from_the_bytes_of_rclpy_messages_without_a_copy() -> None:
+    import cv2
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import CompressedImage, Image
+
+    rng = np.random.default_rng(1)
+    pixels = rng.integers(0, 256, (6, 5, 3), dtype=np.uint8)
+    raw = serialize_message(Image(height=6, width=5, encoding="bgr8", step=16, data=np.pad(
+        pixels.reshape(6, 15), ((0, 0), (0, 1))).tobytes()))  # one byte of row padding
+    img = image_from_cdr(raw)
+    view = image_to_bgr(img, copy=False)
+    assert np.array_equal(view, pixels) and not view.flags.writeable
+    assert np.shares_memory(view, np.frombuffer(raw, np.uint8))
+    assert np.array_equal(image_to_bgr(img), pixels) and image_to_bgr(img).flags.writeable
+    ok, jpeg = cv2.imencode(".jpg", cv2.resize(pixels, (64, 48)))
+    comp = compressed_image_from_cdr(serialize_message(CompressedImage(format="jpeg", data=jpeg.tobytes())))
+    assert comp.format == "jpeg"
+    assert np.array_equal(compressed_image_to_bgr(comp), cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
+    with pytest.raises(AdapterError, match="CompressedImage: data at byte"):
+        compressed_image_from_cdr(serialize_message(CompressedImage(format="jpeg", data=jpeg.tobytes()))[:-3])

@@ -116,11 +116,12 @@ def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
                 d.bbox.size_y = float(rng.choice([0.0, 12.0, np.inf, 30.0]))
                 arr.detections.append(d)
             h.pub_dets.publish(arr)
-            if k % 3 == 0:  # bytes that are not a Detection2DArray: truncated, or noise after a CDR header
+            if k % 3 == 0:  # bytes that are not a Detection2DArray or Image: truncated, or noise after a CDR header
                 from rclpy.serialization import serialize_message
-                raw = serialize_message(arr)
-                h.pub_dets.publish(raw[:int(rng.integers(0, len(raw)))] if k % 2 else
-                                   b"\x00\x01\x00\x00" + bytes(rng.integers(0, 255, 40).astype(np.uint8)))
+                for pub, msg in ((h.pub_dets, arr), (h.pub_image, img)):
+                    raw = serialize_message(msg)
+                    pub.publish(raw[:int(rng.integers(0, len(raw)))] if k % 2 else
+                                b"\x00\x01\x00\x00" + bytes(rng.integers(0, 255, 40).astype(np.uint8)))
         h.pub_dets.publish(detection_array(h.f, T0 + 61 * PERIOD, "camera", np.zeros((0, 4)), []))  # empty
         _run_frames(h, range(70, 71))  # a valid frame after the noise: everything before it has been taken
         # time goes backwards (a looped source): the tracker resets and tracks again
@@ -130,7 +131,8 @@ def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
         last = max(h.tracks)
         assert sorted(h.track_ids(last)) == sorted(h.track_ids(sorted(h.tracks)[-5]))
         assert len(h.track_ids(last)) == 2
-    assert "detections message rejected: Detection2DArray" in (tmp_path / "node.log").read_text()
+    log = (tmp_path / "node.log").read_text()
+    assert "detections message rejected: Detection2DArray" in log and "image message rejected: Image" in log
 
 
 def test_use_sim_time_follows_clock(tmp_path: Path) -> None:
