@@ -61,6 +61,7 @@ from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.tracker import FrameInput, Tracker
 from stmot_ros.errors import ConfigError, StmotError
 from stmot_ros.node import params
+from stmot_ros.node.qos_check import Endpoint, incompatible_peers, no_publisher_events, no_subscription_events
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
 from stmot_ros.node.sync import StampSynchronizer
@@ -115,6 +116,8 @@ class StmotNode(Node):
         self._warned: dict[str, float] = {}
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, wall-time deadline)
         self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
+        self._endpoints: list[Endpoint] = []
+        self._qos_logged: set[str] = set()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         s = self.settings
@@ -130,24 +133,23 @@ class StmotNode(Node):
         # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection; those of
         # an Image copy its pixels twice, 1.4 ms for 1920x1080)
         if s.image_transport == "compressed":
-            self.create_subscription(CompressedImage, image_topic + "/compressed", self._on_image, in_qos, raw=True)
+            self._subscribe(CompressedImage, image_topic + "/compressed", self._on_image, in_qos, raw=True)
         else:
-            self.create_subscription(Image, image_topic, self._on_image, in_qos, raw=True)
-        self._det_sub = self.create_subscription(Detection2DArray, "detections", self._on_detections, in_qos,
-                                                 raw=True)
-        self.create_subscription(CameraInfo, "camera_info", self._on_camera_info, in_qos)
-        self.create_subscription(Odometry, "odom", self._on_odom, in_qos)
+            self._subscribe(Image, image_topic, self._on_image, in_qos, raw=True)
+        self._det_sub = self._subscribe(Detection2DArray, "detections", self._on_detections, in_qos, raw=True)
+        self._subscribe(CameraInfo, "camera_info", self._on_camera_info, in_qos)
+        self._subscribe(Odometry, "odom", self._on_odom, in_qos)
         if s.camera_from_tf:
             from rclpy.qos import DurabilityPolicy
             from tf2_msgs.msg import TFMessage
             latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(TFMessage, "/tf_static", self._on_tf_static, latched)
+            self._subscribe(TFMessage, "/tf_static", self._on_tf_static, latched)
         out_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub_tracks = self.create_publisher(Detection2DArray, "tracks", out_qos)
-        self._pub_markers = self.create_publisher(MarkerArray, "tracks/markers", out_qos)
-        self._pub_image = self.create_publisher(Image, "tracks/image", qos_profile_sensor_data)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_tracks = self._advertise(Detection2DArray, "tracks", out_qos)
+        self._pub_markers = self._advertise(MarkerArray, "tracks/markers", out_qos)
+        self._pub_image = self._advertise(Image, "tracks/image", qos_profile_sensor_data)
+        self._pub_diag = self._advertise(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
         self._diag_timer = self.create_timer(s.diagnostics_period, self._diagnostics,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._flush_timer = self.create_timer(min(FLUSH_POLL_S, max(s.odom_wait / 4, 0.005)), self._flush_if_idle,
@@ -156,6 +158,19 @@ class StmotNode(Node):
             f"tracking {image_topic}{'/compressed' if s.image_transport == 'compressed' else ''} + "
             f"{self.resolve_topic_name('detections')} -> {self.resolve_topic_name('tracks')} "
             f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s)")
+
+    # The endpoints have no QoS event handlers (60 us of every executor pass); incompatible peers are looked up
+    # in the graph by the diagnostics instead (stmot_ros.node.qos_check).
+    def _subscribe(self, msg_type: Any, topic: str, callback: Any, qos: QoSProfile, raw: bool = False) -> Any:
+        sub = self.create_subscription(msg_type, topic, callback, qos, raw=raw,
+                                       event_callbacks=no_subscription_events())
+        self._endpoints.append(Endpoint(sub.topic_name, qos, subscribes=True))
+        return sub
+
+    def _advertise(self, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
+        pub = self.create_publisher(msg_type, topic, qos, event_callbacks=no_publisher_events())
+        self._endpoints.append(Endpoint(pub.topic_name, qos, subscribes=False))
+        return pub
 
     # ------------------------------------------------------------------ inputs
     def _on_image(self, raw: bytes) -> None:
@@ -442,7 +457,16 @@ class StmotNode(Node):
                       waiting_frames=len(self._waiting),
                       calibrated=self._camera is not None and len(self._poses) > 0)
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
+        qos = incompatible_peers(self, self._endpoints)
+        values["qos_incompatible"] = len(qos)
+        for line in qos:
+            if line not in self._qos_logged:
+                self._qos_logged.add(line)
+                self.get_logger().warning(line + ": nothing flows between them")
         level, message = self._health(values)
+        if qos:  # first, as the likely cause of what else is wrong
+            message = "; ".join(qos) + ("" if level == "OK" else f"; {message}")
+            level = "ERROR" if level == "ERROR" else "WARN"
         self._pub_diag.publish(diagnostic_array(self._factory, self.get_clock().now().nanoseconds,
                                                 "stmot_ros: tracker", self.get_fully_qualified_name(),
                                                 level, message, values))

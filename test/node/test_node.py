@@ -84,8 +84,8 @@ def test_diagnostics_count_unpaired_detections(tmp_path: Path) -> None:
         h.spin_until(counted, what="diagnostics reporting 3 unpaired detections")
         from msg_adapters.diagnostics import diagnostic_values
         level, message, values = diagnostic_values(h.diagnostics[-1])
-        assert level == 1 and "unpaired" in message
-        assert int(values["frames"]) == 7
+        assert level == 1 and message.startswith("3 unpaired message(s)")
+        assert int(values["frames"]) == 7 and values["qos_incompatible"] == "0"  # compatible peers: none reported
 
 
 def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
@@ -310,3 +310,20 @@ def test_output_lag_zero_publishes_each_frame_at_once(tmp_path: Path) -> None:
             h.publish_frame(T0 + k * PERIOD, img, boxes)
             h.spin_until(lambda: T0 + k * PERIOD in h.tracks, what=f"tracks of frame {k}")
         assert h.track_ids(T0) == [], "online, min_hits 6: nothing to report in the first frame"
+
+
+def test_incompatible_qos_is_reported_naming_the_peer(tmp_path: Path) -> None:
+    """The node's endpoints have no QoS event handlers: its diagnostics find the peers whose QoS cannot match
+    in the graph (best-effort publishers, the node reliable), name them, and log each once."""
+    from msg_adapters.diagnostics import diagnostic_values
+    line = "/image: publisher /stmot_test_harness has incompatible QoS"
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), \
+            harness(claim, reliable=False) as h:
+        def reported() -> bool:
+            return any(line in diagnostic_values(d)[1] for d in h.diagnostics)
+        h.spin_until(reported, what="diagnostics naming the incompatible image publisher")
+        level, message, values = next(diagnostic_values(d) for d in h.diagnostics if line in diagnostic_values(d)[1])
+        assert level == 1 and values["qos_incompatible"] == "4", message  # image, detections, camera_info, odom
+        assert "/detections: publisher /stmot_test_harness" in message
+    log = (tmp_path / "node.log").read_text()
+    assert log.count(line) == 1 and "nothing flows between them" in log
