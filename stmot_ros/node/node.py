@@ -70,6 +70,7 @@ NS = 1_000_000_000
 TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame means the source restarted (bag loop)
 RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
 FLUSH_POLL_S = 0.05           # how often the output-lag flush timeout is checked (steady clock)
+QOS_CHECK_S = 1.0             # the graph is searched for incompatible peers at most this often (diagnostics)
 
 
 class _Image(NamedTuple):
@@ -118,6 +119,8 @@ class StmotNode(Node):
         self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
         self._endpoints: list[Endpoint] = []
         self._qos_logged: set[str] = set()
+        self._qos_lines: list[str] = []
+        self._qos_checked = -float("inf")  # monotonic s
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         s = self.settings
@@ -191,7 +194,7 @@ class StmotNode(Node):
 
     def _take_waiting_detections(self) -> None:
         """Handle the detection arrays that came in while the image was decoded now, as the executor would take
-        them (``Subscription.handle.take_message``) but without another pass of it (~0.1 ms per frame)."""
+        them (``Subscription.handle.take_message``) but without another pass of it (~0.07 ms per frame)."""
         sub = self._det_sub
         while True:
             try:
@@ -457,12 +460,14 @@ class StmotNode(Node):
                       waiting_frames=len(self._waiting),
                       calibrated=self._camera is not None and len(self._poses) > 0)
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
-        qos = incompatible_peers(self, self._endpoints)
+        if now - self._qos_checked >= QOS_CHECK_S:
+            self._qos_checked, self._qos_lines = now, incompatible_peers(self, self._endpoints)
+            for line in self._qos_lines:
+                if line not in self._qos_logged:
+                    self._qos_logged.add(line)
+                    self.get_logger().warning(line + ": nothing flows between them")
+        qos = self._qos_lines
         values["qos_incompatible"] = len(qos)
-        for line in qos:
-            if line not in self._qos_logged:
-                self._qos_logged.add(line)
-                self.get_logger().warning(line + ": nothing flows between them")
         level, message = self._health(values)
         if qos:  # first, as the likely cause of what else is wrong
             message = "; ".join(qos) + ("" if level == "OK" else f"; {message}")
