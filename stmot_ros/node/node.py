@@ -31,7 +31,7 @@ import os
 import sys
 import time
 from collections import deque
-from typing import Any, NamedTuple, Sequence
+from typing import Any, Callable, NamedTuple, Sequence, TypeVar
 
 import cv2
 import numpy as np
@@ -66,6 +66,7 @@ from stmot_ros.node.stats import NodeStats
 from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
 from stmot_ros.node.sync import StampSynchronizer
 
+T = TypeVar("T")
 NS = 1_000_000_000
 TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame means the source restarted (bag loop)
 RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
@@ -176,15 +177,22 @@ class StmotNode(Node):
         return pub
 
     # ------------------------------------------------------------------ inputs
-    def _on_image(self, raw: bytes) -> None:
-        self.stats.tick("image", time.monotonic())
-        t0 = time.perf_counter()
+    def _read(self, topic: str, read: Callable[[Any], T], msg: Any, drop: str, what: str) -> T | None:
+        """Count ``msg`` on ``topic`` and read it; None when AdapterError rejects it (counted as dropped
+        ``drop``, WARN "``what`` rejected: ...", throttled)."""
+        self.stats.tick(topic, time.monotonic())
         try:
-            msg = compressed_image_from_cdr(raw) if self.settings.image_transport == "compressed" \
-                else image_from_cdr(raw)
+            return read(msg)
         except AdapterError as e:
-            self.stats.drop("bad_image")
-            self._warn("image_bytes", f"image message rejected: {e}")
+            self.stats.drop(drop)
+            self._warn(drop, f"{what} rejected: {e}")
+            return None
+
+    def _on_image(self, raw: bytes) -> None:
+        t0 = time.perf_counter()
+        msg = self._read("image", compressed_image_from_cdr if self.settings.image_transport == "compressed"
+                         else image_from_cdr, raw, "bad_image", "image message")
+        if msg is None:
             return
         # decoded now, not when paired: upstream, the detector is still busy with this image, and the decoding
         # overlaps with it (and the message's bytes are let go at once)
@@ -207,14 +215,9 @@ class StmotNode(Node):
             self._on_detections(taken[0])
 
     def _on_detections(self, raw: bytes) -> None:
-        self.stats.tick("detections", time.monotonic())
-        try:
-            rows = detection_rows_from_cdr(raw)
-        except AdapterError as e:
-            self.stats.drop("bad_detections")
-            self._warn("detections", f"detections message rejected: {e}")
-            return
-        self._offer(rows[0].stamp_ns, rows, is_image=False)
+        rows = self._read("detections", detection_rows_from_cdr, raw, "bad_detections", "detections message")
+        if rows is not None:
+            self._offer(rows[0].stamp_ns, rows, is_image=False)
 
     def _offer(self, stamp: int, msg: Any, is_image: bool) -> None:
         if self._last_frame_ns is not None and stamp < self._last_frame_ns - TIME_JUMP_BACK_NS:
@@ -266,12 +269,8 @@ class StmotNode(Node):
         return self._camera is not None and span is not None and span[1] < stamp_ns / NS
 
     def _on_camera_info(self, msg: Any) -> None:
-        self.stats.tick("camera_info", time.monotonic())
-        try:
-            calib = camera_info_calibration(msg)
-        except AdapterError as e:
-            self.stats.drop("bad_camera_info")
-            self._warn("camera_info", f"camera_info rejected: {e}")
+        calib = self._read("camera_info", camera_info_calibration, msg, "bad_camera_info", "camera_info")
+        if calib is None:
             return
         self._camera_frame = str(msg.header.frame_id) or self._camera_frame
         if calib != self._calibration:
