@@ -4,10 +4,10 @@
 stmot_node:
   ros__parameters:
     # --- node
-    # Tracker preset the other tracker parameters start from: default, online, vehicle or paper (start-up only).
+    # Tracker preset the other tracker parameters start from: default (online), near-online (output held back 5 frames), vehicle or paper (start-up only).
     preset: default
-    # raw: subscribe sensor_msgs/Image on 'image'; compressed: sensor_msgs/CompressedImage on 'image/compressed' (start-up only).
-    image_transport: raw
+    # auto: subscribe both camera/image_raw (sensor_msgs/Image) and camera/image_raw/compressed (sensor_msgs/CompressedImage) and keep the one that delivers first; raw or compressed: only that one (start-up only).
+    image_transport: auto
     # Reliable QoS for image, detections, camera_info and odom instead of the sensor-data profile (best effort) (start-up only).
     reliable: false
     # Largest stamp difference (s) at which a detection array still pairs with an image.
@@ -122,11 +122,11 @@ stmot_node:
     # Minimum IoU for a second-pass match.
     # second_pass_iou: 0.4
     # Associations needed before a track is confirmed and reported.
-    # min_hits: 6
+    # min_hits: 4
     # Associations after which a confidently detected track is confirmed early.
     # fast_confirm_hits: 1
     # A tentative track whose mean detection score reaches this quantile of the stream's recent scores is confirmed after fast_confirm_hits associations instead of min_hits; 1 disables.
-    # fast_confirm_quantile: 1.0
+    # fast_confirm_quantile: 0.9
     # Unassociated frames after which a confirmed track is removed.
     # max_age: 15
     # Unassociated frames after which a tentative track is removed.
@@ -138,4 +138,4 @@ stmot_node:
     # A confirmed track is reported only while the mean score of its detections is at least this quantile of the stream's recent scores (suppresses persistent false detections); 0 disables.
     # report_score_quantile: 0.35
     # Frames by which the output is held back so that what follows can amend it (near-online): tracks are reported from their first frame once confirmed and short misses are interpolated; 0 is online.
-    # output_lag: 5
+    # output_lag: 0

@@ -1,6 +1,6 @@
 """``stmot``: one command line with subcommands (a thin layer over the library functions).
 
-    stmot track PATH... -o OUT_DIR [--config YAML] [--preset default|online|vehicle|paper]
+    stmot track PATH... -o OUT_DIR [--config YAML] [--preset default|near-online|vehicle|paper]
     stmot eval --gt PATH... --results OUT_DIR [--json FILE]
     stmot bench [PATH...] [--json FILE]
     stmot demo                       # the README's main command (tracks and scores the shared TUD-Campus)
@@ -322,7 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="a Detection2DArray topic of a bag -> MOTChallenge rows")
     p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
-    p.add_argument("--topic", required=True, help="Detection2DArray topic, e.g. /tracks or /ground_truth")
+    p.add_argument("--topic", default="/tracks",
+                   help="Detection2DArray topic, e.g. /ground_truth (default /tracks, what the node publishes)")
     p.add_argument("-o", "--output", type=Path, required=True, help="MOTChallenge .txt to write")
     p.add_argument("--frame-rate", type=float, help="frame rate (default: from the bag)")
     p.add_argument("--start-time", help="stamp of frame 1 (default: from the bag)")

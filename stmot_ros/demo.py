@@ -55,7 +55,6 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
     from stmot_ros.evaluation import evaluate
     from stmot_ros.mot15 import MOTSequence, read_mot_file
     from stmot_ros.replay.player import PlayOptions, play
-    from stmot_ros.core.config import preset as tracker_preset
     from stmot_ros.synth import generate, preset
 
     t_start = time.monotonic()
@@ -71,7 +70,6 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         with tqdm(total=round(synth.duration * synth.fps), desc="generating", unit="frame", leave=False) as bar:
             generate(synth, bag, overwrite=True, on_frame=lambda _k: bar.update())
         # odom_wait: a replay should interpolate every pose (eq. 1) even on a loaded machine; the bag has /odom
-        start_ns, lag = synth.start_ns, tracker_preset("vehicle").output_lag
         tracker = ["-p", "preset:=vehicle", "-p", "odom_wait:=0.5"]
     else:
         from stmot_ros.bags.conversion import ConvertOptions, convert
@@ -79,22 +77,18 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         bag = out / mot.name
         _say(f"1/5 converting {mot} -> {bag}")
         convert([mot], out, ConvertOptions(overwrite=True))
-        start_ns, tracker = ConvertOptions().start_ns, ["-p", "preset:=default", "-p", "calibrate:=false"]
-        lag = tracker_preset("default").output_lag  # near-online: lockstep waits for frame k-lag
+        tracker = ["-p", "preset:=default", "-p", "calibrate:=false"]
     env = _ros_env()
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
     _say(f"2/5 starting stmot_node (ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, LOCALHOST discovery)")
-    node_cmd = [sys.executable, "-m", "stmot_ros.node.node", "--ros-args", *tracker, "-p", "reliable:=true", "-p", "image_transport:=compressed", "-r", "image:=/camera/image_raw",
-                "-r", "detections:=/detections", "-r", "camera_info:=/camera/camera_info", "-r", "odom:=/odom",
-                "-r", "tracks:=/tracks"]
+    # the node's default topics are the bag's; reliable: a lost message would stall the lockstep
+    node_cmd = [sys.executable, "-m", "stmot_ros.node.node", "--ros-args", *tracker, "-p", "reliable:=true"]
     with open(out / "node.log", "wb") as log:
         node = subprocess.Popen(node_cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         try:
             _say("3/5 replaying the bag through the node over DDS (lockstep), recording /tracks")
-            report = play(bag, PlayOptions(rate=0.0, lockstep=True, lockstep_ahead=lag, record=rec,
-                                           record_topics=("/tracks",),
-                                           overwrite=True, wait_for_subscribers=1, progress=True,
-                                           wait_topics=("/camera/image_raw/compressed", "/detections"),
+            # how far ahead to run (the node's output_lag) and what to wait for, the player finds out itself
+            report = play(bag, PlayOptions(rate=0.0, lockstep=True, record=rec, overwrite=True, progress=True,
                                            wait_timeout=60.0))
         finally:
             node.send_signal(2)
@@ -108,8 +102,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
     seq = MOTSequence.open(mot)
     results = out / "results"
     results.mkdir(exist_ok=True)
-    export_topic(rec, "/tracks", results / f"{seq.info.name}.txt", frame_rate=seq.info.frame_rate,
-                 start_ns=int(start_ns))
+    export_topic(rec, "/tracks", results / f"{seq.info.name}.txt")  # frame clock: the recording's custom_data
     gt = read_mot_file(mot / "gt" / "gt.txt", "gt", seq.info.length)
     rows = read_mot_file(results / f"{seq.info.name}.txt", "results", seq.info.length)
     ev = evaluate({seq.info.name: (gt, seq.info.length)}, {seq.info.name: rows})

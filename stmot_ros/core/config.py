@@ -1,11 +1,13 @@
 """The tracker's one configuration: a typed, validated, frozen dataclass, loadable from YAML.
 
 Every number the frame loop uses lives here, with its unit and valid range in :data:`FIELD_SPECS`, so the
-ROS node can declare each field once as a parameter with a description and a range. Four presets ship:
+ROS node can declare each field once as a parameter with a description and a range. These presets ship:
 
-* ``default`` — the settings measured best on the shared MOT15 sequences (README, "Results"): near-online,
-  the output of each frame held back ``output_lag`` = 5 frames (see :mod:`fixed_lag`).
-* ``online``  — the best purely online settings on the same sequences (``output_lag`` = 0); the field defaults.
+* ``default`` — the best purely online settings on the shared MOT15 sequences (``output_lag`` = 0: every frame
+  is reported at once, as a vehicle needs); the field defaults. ``online`` is another name for it.
+* ``near-online`` — the default's association with the output of each frame held back ``output_lag`` = 5
+  frames, so that confirmed tracks are back-filled and short misses interpolated (see :mod:`fixed_lag`); for
+  offline work and for users who accept the delay.
 * ``vehicle`` — tuned on the synthetic driving scene (fast image motion from ego motion, calibrated scores).
 * ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
   (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
@@ -248,9 +250,10 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
 
 
 PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},  # online: the field defaults
+    "online": {},   # the same settings under the name older scripts use
     # backfilling confirmed tracks makes a stricter confirmation free: min_hits 6 without the fast path
-    "default": {"output_lag": 5, "min_hits": 6, "fast_confirm_quantile": 1.0},
-    "online": {},
+    "near-online": {"output_lag": 5, "min_hits": 6, "fast_confirm_quantile": 1.0},
     "vehicle": {
         # tuned on the synthetic driving scene (stmot synth): ego motion makes image motion fast, detector
         # scores are calibrated in [0, 1], boxes are tight; measured in the README ("A synthetic driving scene")
@@ -297,7 +300,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 def preset(name: str) -> TrackerConfig:
-    """The named preset (a key of :data:`PRESETS`: ``default``, ``online``, ``vehicle`` or ``paper``)."""
+    """The named preset (a key of :data:`PRESETS`: ``default``, ``online``, ``near-online``, ``vehicle`` or
+    ``paper``)."""
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
     return from_mapping(PRESETS[name], source=f"preset {name}")

@@ -1,9 +1,10 @@
 """``stmot_node``: a thin rclpy node around the core tracker.
 
-Subscribes (all names relative, remappable):
-  ``image`` (sensor_msgs/Image) or, with ``image_transport:=compressed``, ``<image>/compressed``
-  (sensor_msgs/CompressedImage, as image_transport names it); ``detections`` (vision_msgs/Detection2DArray);
-  ``camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry).
+Subscribes (all names relative, remappable; the defaults are the topics ``stmot convert`` and ``stmot synth`` write):
+  ``camera/image_raw`` (sensor_msgs/Image) and ``<camera/image_raw>/compressed`` (sensor_msgs/CompressedImage,
+  the resolved image topic + ``/compressed`` as image_transport names it, so one remap moves both): with ``image_transport:=auto`` (default) both, until the first image arrives on one
+  of them, which is kept; ``raw`` or ``compressed`` subscribe to that one only. ``detections``
+  (vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry).
 Publishes: ``tracks`` (vision_msgs/Detection2DArray, the image's header; ``id`` = track id; world position in
   ``results[0].pose`` when calibrated), ``tracks/markers`` (visualization_msgs/MarkerArray, odom frame),
   ``tracks/image`` (sensor_msgs/Image, only with ``publish_debug_image``) and ``/diagnostics`` at
@@ -61,7 +62,8 @@ from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.tracker import FrameInput, Tracker
 from stmot_ros.errors import ConfigError, StmotError
 from stmot_ros.node import params
-from stmot_ros.node.qos_check import Endpoint, incompatible_peers, no_publisher_events, no_subscription_events
+from stmot_ros.node.qos_check import (Endpoint, incompatible_peers, publisher_names, no_publisher_events,
+                                      no_subscription_events)
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
 from stmot_ros.node.sync import StampSynchronizer
@@ -72,6 +74,9 @@ TIME_JUMP_BACK_NS = NS // 2   # a stamp this much older than the last frame mean
 RESTART_GRACE_S = 1.0         # after a restart, newer stamps from before it are stragglers for this long
 FLUSH_POLL_S = 0.05           # how often the output-lag flush timeout is checked (steady clock)
 QOS_CHECK_S = 1.0             # the graph is searched for incompatible peers at most this often (diagnostics)
+WAITING_SAY_S = 1.0           # with no input for this long after start-up, the node says what it waits for
+IMAGE_TOPIC = "camera/image_raw"
+CAMERA_INFO_TOPIC = "camera/camera_info"
 
 
 class _Image(NamedTuple):
@@ -122,6 +127,8 @@ class StmotNode(Node):
         self._qos_logged: set[str] = set()
         self._qos_lines: list[str] = []
         self._qos_checked = -float("inf")  # monotonic s
+        self._tracks_publishers: list[str] = []  # nodes publishing the tracks topic, as last seen in the graph
+        self._duplicate: str | None = None  # the line naming them when there are several
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         s = self.settings
@@ -132,16 +139,21 @@ class StmotNode(Node):
         from vision_msgs.msg import Detection2DArray
         from visualization_msgs.msg import MarkerArray
         from diagnostic_msgs.msg import DiagnosticArray
-        image_topic = self.resolve_topic_name("image")
+        image_topic = self.resolve_topic_name(IMAGE_TOPIC)
         # raw: the bytes, read by msg_adapters.cdr_reader (rclpy's Python objects of a Detection2DArray cost ~0.4 ms
         # per frame, a tenth of a 640x480 frame's processing, for four floats and a score per detection; those of
         # an Image copy its pixels twice, 1.4 ms for 1920x1080)
-        if s.image_transport == "compressed":
-            self._subscribe(CompressedImage, image_topic + "/compressed", self._on_image, in_qos, raw=True)
-        else:
-            self._subscribe(Image, image_topic, self._on_image, in_qos, raw=True)
+        self._transport: str | None = None if s.image_transport == "auto" else s.image_transport
+        self._image_subs: dict[str, Any] = {}
+        if s.image_transport in ("auto", "compressed"):
+            self._image_subs["compressed"] = self._subscribe(
+                CompressedImage, image_topic + "/compressed", lambda raw: self._on_image(raw, "compressed"), in_qos,
+                raw=True)
+        if s.image_transport in ("auto", "raw"):
+            self._image_subs["raw"] = self._subscribe(Image, image_topic, lambda raw: self._on_image(raw, "raw"),
+                                                      in_qos, raw=True)
         self._det_sub = self._subscribe(Detection2DArray, "detections", self._on_detections, in_qos, raw=True)
-        self._subscribe(CameraInfo, "camera_info", self._on_camera_info, in_qos)
+        self._subscribe(CameraInfo, CAMERA_INFO_TOPIC, self._on_camera_info, in_qos)
         self._subscribe(Odometry, "odom", self._on_odom, in_qos)
         if s.camera_from_tf:
             from rclpy.qos import DurabilityPolicy
@@ -158,10 +170,39 @@ class StmotNode(Node):
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._flush_timer = self.create_timer(min(FLUSH_POLL_S, max(s.odom_wait / 4, 0.005)), self._flush_if_idle,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._waiting_timer = self.create_timer(WAITING_SAY_S, self._say_waiting,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f"tracking {image_topic}{'/compressed' if s.image_transport == 'compressed' else ''} + "
-            f"{self.resolve_topic_name('detections')} -> {self.resolve_topic_name('tracks')} "
-            f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s)")
+            f"tracking {self._image_topics()} + {self.resolve_topic_name('detections')} -> "
+            f"{self._pub_tracks.topic_name} ({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s, "
+            f"preset {s.preset}, output lag {self.tracker.config.output_lag} frames)")
+
+    def _image_topics(self) -> str:
+        """The image topic(s) subscribed, with their transport."""
+        return " or ".join(f"{sub.topic_name} ({kind})" for kind, sub in self._image_subs.items())
+
+    def _say_waiting(self) -> None:
+        """Once, a second after start-up: what the node still waits for, if nothing came."""
+        self._waiting_timer.cancel()
+        missing = [what for key, what in (("image", self._image_topics()),
+                                          ("detections", self._det_sub.topic_name))
+                   if key not in self.stats.rates]
+        if missing:
+            self.get_logger().info(f"waiting for input on {' and '.join(missing)}")
+
+    def _choose_transport(self, kind: str) -> bool:
+        """With ``image_transport:=auto``: keep the transport of the first image (and unsubscribe the other);
+        False for an image of the other transport."""
+        if self._transport is None:
+            self._transport = kind
+            for other, sub in list(self._image_subs.items()):
+                if other != kind:
+                    topic = sub.topic_name
+                    self.destroy_subscription(sub)
+                    del self._image_subs[other]
+                    self._endpoints = [e for e in self._endpoints if e.topic != topic or not e.subscribes]
+            self.get_logger().info(f"images on {self._image_subs[kind].topic_name} ({kind})")
+        return kind == self._transport
 
     # The endpoints have no QoS event handlers (60 us of every executor pass); incompatible peers are looked up
     # in the graph by the diagnostics instead (stmot_ros.node.qos_check).
@@ -188,15 +229,17 @@ class StmotNode(Node):
             self._warn(drop, f"{what} rejected: {e}")
             return None
 
-    def _on_image(self, raw: bytes) -> None:
+    def _on_image(self, raw: bytes, kind: str) -> None:
         t0 = time.perf_counter()
-        msg = self._read("image", compressed_image_from_cdr if self.settings.image_transport == "compressed"
-                         else image_from_cdr, raw, "bad_image", "image message")
+        if self._transport != kind and not self._choose_transport(kind):
+            return
+        msg = self._read("image", compressed_image_from_cdr if kind == "compressed" else image_from_cdr, raw,
+                         "bad_image", "image message")
         if msg is None:
             return
         # decoded now, not when paired: upstream, the detector is still busy with this image, and the decoding
         # overlaps with it (and the message's bytes are let go at once)
-        pixels = self._decode(msg)
+        pixels = self._decode(msg, kind)
         self._offer(msg.stamp_ns, _Image(msg.frame_id, pixels, time.perf_counter() - t0), is_image=True)
         self._take_waiting_detections()
 
@@ -341,9 +384,9 @@ class StmotNode(Node):
         self.stats.frames += 1
         self.stats.processing_ms.add(1000.0 * (time.perf_counter() - t0 + decoded.decode_s))
 
-    def _decode(self, msg: Any) -> np.ndarray | None:
+    def _decode(self, msg: Any, kind: str) -> np.ndarray | None:
         try:
-            if self.settings.image_transport == "compressed":
+            if kind == "compressed":
                 return compressed_image_to_bgr(msg)
             return image_to_bgr(msg, copy=False)  # bgr8: a view of the subscription's bytes, which the node owns
         except AdapterError as e:
@@ -461,16 +504,27 @@ class StmotNode(Node):
         values.update({f"dropped_{k}": v for k, v in sorted(st.dropped.items())})
         if now - self._qos_checked >= QOS_CHECK_S:
             self._qos_checked, self._qos_lines = now, incompatible_peers(self, self._endpoints)
+            self._tracks_publishers = publisher_names(self, self._pub_tracks.topic_name)
+            self._duplicate = None if len(self._tracks_publishers) < 2 else (
+                f"{self._pub_tracks.topic_name} has {len(self._tracks_publishers)} publishers "
+                f"({', '.join(self._tracks_publishers)}): is the node running twice on ROS_DOMAIN_ID "
+                f"{self.context.get_domain_id()}? Its subscribers get every frame's tracks more than once")
+            if self._duplicate is not None and self._duplicate not in self._qos_logged:
+                self._qos_logged.add(self._duplicate)
+                self.get_logger().error(self._duplicate)
             for line in self._qos_lines:
                 if line not in self._qos_logged:
                     self._qos_logged.add(line)
                     self.get_logger().warning(line + ": nothing flows between them")
         qos = self._qos_lines
         values["qos_incompatible"] = len(qos)
+        values["tracks_publishers"] = len(self._tracks_publishers)
         level, message = self._health(values)
         if qos:  # first, as the likely cause of what else is wrong
             message = "; ".join(qos) + ("" if level == "OK" else f"; {message}")
             level = "ERROR" if level == "ERROR" else "WARN"
+        if self._duplicate is not None:
+            message, level = self._duplicate + ("" if level == "OK" else f"; {message}"), "ERROR"
         self._pub_diag.publish(diagnostic_array(self._factory, self.get_clock().now().nanoseconds,
                                                 "stmot_ros: tracker", self.get_fully_qualified_name(),
                                                 level, message, values))

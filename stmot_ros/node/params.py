@@ -24,7 +24,7 @@ class NodeSettings:
     """The node's own settings (units in :data:`NODE_SPECS`)."""
 
     preset: str = "default"
-    image_transport: str = "raw"
+    image_transport: str = "auto"
     reliable: bool = False
     sync_slop: float = 0.0
     sync_queue: int = 30
@@ -45,10 +45,11 @@ class NodeSettings:
 
 
 NODE_SPECS: dict[str, FieldSpec] = {
-    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default, online, vehicle or "
-                        "paper (start-up only)."),
-    "image_transport": FieldSpec("raw: subscribe sensor_msgs/Image on 'image'; compressed: "
-                                 "sensor_msgs/CompressedImage on 'image/compressed' (start-up only)."),
+    "preset": FieldSpec("Tracker preset the other tracker parameters start from: default (online), near-online "
+                        "(output held back 5 frames), vehicle or paper (start-up only)."),
+    "image_transport": FieldSpec("auto: subscribe both camera/image_raw (sensor_msgs/Image) and "
+                                 "camera/image_raw/compressed (sensor_msgs/CompressedImage) and keep the one that "
+                                 "delivers first; raw or compressed: only that one (start-up only)."),
     "reliable": FieldSpec("Reliable QoS for image, detections, camera_info and odom instead of the sensor-data "
                           "profile (best effort) (start-up only)."),
     "sync_slop": FieldSpec("Largest stamp difference (s) at which a detection array still pairs with an image.",
@@ -80,6 +81,7 @@ NODE_SPECS: dict[str, FieldSpec] = {
                              "without it); 0: off (start-up only).", 0, PREFAULT_MAX_BYTES >> 20),
 }
 
+IMAGE_TRANSPORTS = ("auto", "raw", "compressed")
 STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf", "prefault_mb"})
 _NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
 _TRACKER_FIELDS = {f.name: f for f in fields(TrackerConfig)}
@@ -136,8 +138,9 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
             raise ConfigError(f"parameter {name}: {value!r} is outside [{spec.low}, {spec.high}]")
         kwargs[name] = value
     settings = NodeSettings(**kwargs)
-    if settings.image_transport not in ("raw", "compressed"):
-        raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not raw or compressed")
+    if settings.image_transport not in IMAGE_TRANSPORTS:
+        raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not one of "
+                          f"{', '.join(IMAGE_TRANSPORTS)}")
     if settings.preset not in PRESETS:
         raise ConfigError(f"parameter preset: {settings.preset!r} is not one of {', '.join(PRESETS)}")
     return settings

@@ -56,3 +56,10 @@ def incompatible_peers(node: Any, endpoints: Sequence[Endpoint]) -> list[str]:
                 role = "publisher" if ep.subscribes else "subscriber"
                 out.append(f"{ep.topic}: {role} {who} has incompatible QoS ({reason.strip().rstrip(';')})")
     return out
+
+
+
+def publisher_names(node: Any, topic: str) -> list[str]:
+    """The fully qualified names of the nodes publishing ``topic`` (the node's own publisher included), sorted;
+    more than one for a node's output topic means two producers on one domain (e.g. a node started twice)."""
+    return sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in node.get_publishers_info_by_topic(topic))

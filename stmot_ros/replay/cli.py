@@ -1,8 +1,9 @@
 """``stmot replay BAG [options]``: play a rosbag2 (MCAP) bag over ROS 2, optionally recording topics meanwhile.
 
     stmot replay BAG                                   # every topic, recorded timing and QoS
+    stmot replay BAG --lockstep --record rec           # frame by frame through the node, recording /tracks
+    stmot replay BAG --rate 1 --record rec             # recorded timing, recording /tracks
     stmot replay BAG --rate 0 --wait-for-subscribers 1 # as fast as the subscribers take it, nothing lost
-    stmot replay BAG --lockstep --record out/tracks --record-topics /tracks   # frame by frame through the node
     stmot replay BAG --topics /camera/image_raw --remap /camera/image_raw:=/image --clock 100 --loop
 
 This module is a thin layer over :func:`stmot_ros.replay.player.play`. ``add_parser(subparsers)`` adds the
@@ -67,13 +68,15 @@ def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="type of the output topic (default: as its publishers announce it)")
     g.add_argument("--lockstep-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="longest wait for one frame's output")
-    g.add_argument("--lockstep-ahead", type=int, default=0, metavar="N",
+    g.add_argument("--lockstep-ahead", type=int, default=None, metavar="N",
                    help="publish up to N frames beyond the last frame whose output arrived: at least the node's "
-                        "output_lag (5 in the default preset); one more pipelines (default 0: strict lockstep)")
+                        "output_lag; one more pipelines (default: the output node's output_lag parameter, "
+                        "0 when it has none)")
     g = p.add_argument_group("matching")
     g.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
-                   help="before publishing, wait until each played topic (or each of --wait-topics) has N "
-                        "matched subscriptions")
+                   help="before publishing, wait until each played topic that some node subscribes to (or each of "
+                        "--wait-topics) has N matched subscriptions (with --lockstep or --record the player "
+                        "already waits for the topics the node producing the output subscribes to)")
     g.add_argument("--wait-topics", nargs="+", default=[], metavar="TOPIC",
                    help="published topics that --wait-for-subscribers applies to (default: all played topics; "
                         "/clock may be named too)")
@@ -82,7 +85,8 @@ def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g = p.add_argument_group("recording")
     g.add_argument("--record", type=Path, default=None, metavar="OUT_BAG",
                    help="record --record-topics into this new rosbag2 MCAP bag while playing")
-    g.add_argument("--record-topics", nargs="+", default=[], metavar="TOPIC", help="topics to record")
+    g.add_argument("--record-topics", nargs="+", default=[], metavar="TOPIC",
+                   help="topics to record (default: the lockstep output topic, /tracks)")
     g.add_argument("--record-log-time", choices=["receive", "header"], default="receive",
                    help="log time of recorded messages: reception time (default, as rosbag2) or header stamp")
     g.add_argument("--record-idle", type=float, default=1.0, metavar="SECONDS",

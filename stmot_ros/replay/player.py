@@ -23,7 +23,8 @@ messages can wait that long (the player warns once when an acknowledgement takes
 ``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
 bag has). Before the first message of a frame goes out, the player waits until a message with the header
 stamp of each earlier frame but the ``lockstep_ahead`` newest has arrived on ``lockstep_output`` (default
-``/tracks``), at most
+``/tracks``; ``lockstep_ahead=None``, the default, reads it from the ``output_lag`` parameter of the node that
+publishes the output, 0 when it has none), at most
 ``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
 reliable as for ``rate == 0``. A frame's messages skip the acknowledgement window (its output confirms them;
 the history holds the ``lockstep_ahead + 1`` frames in flight); messages without a header, or with a stamp of no
@@ -38,14 +39,24 @@ until it holds every output the lockstep saw.
 carries the playback time (the bag's log time): at ``clock_hz`` when ``rate > 0`` (also when the playback
 is behind schedule), and before each message with a new log time when ``rate == 0``.
 
-**Matching.** With ``wait_for_subscribers=N`` the player waits, before publishing anything, until every played
-topic (or those of ``wait_topics``, published names) has N matched subscriptions, at most ``wait_timeout`` s
-(then an error naming the topic). It never sleeps a fixed time.
+**Matching.** Before publishing anything the player waits, at most ``wait_timeout`` s (then an error naming the
+topics), for the subscriptions that matter, never a fixed time:
+
+* the *consumers* of the playback, the nodes that publish the lockstep output or a recorded topic, are found in
+  the graph; the player waits until each played topic that one of them subscribes to has a matched
+  subscription (a node that subscribes to none of the played topics is an error naming both lists);
+* with ``wait_topics`` (published names), until each of them has ``max(1, wait_for_subscribers)``;
+* otherwise, with ``wait_for_subscribers=N``, until each played topic that some node subscribes to has N
+  (topics nobody subscribes to, such as ``/ground_truth``, are not waited for).
+
+A wait of more than a second says once, on stderr, what it waits for (:class:`~stmot_ros.replay.graph.WaitNotice`).
 
 **Recording.** With ``record``, a :class:`~stmot_ros.replay.recorder.Recorder` on the same node records
-``record_topics`` from before the first message until ``record_idle`` s after the last one (or the end of the
-lockstep), and always closes the bag, also when the playback is stopped (``stop`` event, SIGINT in the CLI)
-or fails.
+``record_topics`` (default: the lockstep output, ``/tracks``) from before the first message until
+``record_idle`` s after the last one (or the end of the lockstep), and always closes the bag, also when the
+playback is stopped (``stop`` event, SIGINT in the CLI) or fails. The recording's ``custom_data`` carries the
+played bag's frame clock and sequence (``stmot.frame_rate``, ``stmot.start_time_ns``, ``stmot.sequence``,
+``stmot.source_bag``), so that ``stmot export`` of it needs no options.
 """
 from __future__ import annotations
 
@@ -65,8 +76,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from stmot_ros.errors import StmotError
 from stmot_ros.replay.bag import PlayedTopic, open_reader, played_topics
 from stmot_ros.replay.errors import ReplayError
+from stmot_ros.replay.graph import (GraphNode, WaitNotice, consumer_inputs, publishers_of, read_parameter,
+                                    subscribed, subscriptions_of)
 from stmot_ros.replay.msgtypes import Stamp, has_header, header_stamp, message_class
 from stmot_ros.replay.qos import lossless, subscription_qos
 from stmot_ros.replay.recorder import Recorder, check_target
@@ -75,6 +89,8 @@ from stmot_ros.replay.session import RosSession
 LOCKSTEP_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed")
 POLL = 0.02  # seconds: granularity of the waits that also watch the stop event
 SLOW_ACK = 1.0  # seconds: an acknowledgement wait longer than this is reported once
+INPUTS_GRACE = 2.0  # seconds a consumer may show none of the played topics (graph still filling) before an error
+PARAMETER_TIMEOUT = 5.0  # seconds: longest wait for the output node's output_lag parameter
 
 
 @dataclass(frozen=True)
@@ -101,7 +117,7 @@ class PlayOptions:
     lockstep_output: str = "/tracks"
     lockstep_output_type: str | None = None  # default: the type its publishers announce
     lockstep_timeout: float = 10.0
-    lockstep_ahead: int = 0             # frames published beyond the outputs received: >= the node's output_lag
+    lockstep_ahead: int | None = None   # frames published beyond the outputs received; None: the node's output_lag
     record: Path | None = None
     record_topics: tuple[str, ...] = ()
     record_log_time: Literal["receive", "header"] = "receive"
@@ -121,15 +137,17 @@ class PlayOptions:
             (self.wait_for_subscribers >= 0, f"wait for {self.wait_for_subscribers} subscribers: must be >= 0"),
             (self.window >= 1, f"in-flight window {self.window} must be >= 1"),
             (min(self.wait_timeout, self.ack_timeout, self.lockstep_timeout) > 0, "timeouts must be > 0"),
-            (self.lockstep_ahead >= 0, f"lockstep ahead {self.lockstep_ahead} must be >= 0"),
+            (self.lockstep_ahead is None or self.lockstep_ahead >= 0,
+             f"lockstep ahead {self.lockstep_ahead} must be >= 0"),
             (self.record_idle >= 0, f"record idle time {self.record_idle} s must be >= 0"),
             (self.max_loops is None or self.max_loops >= 1, f"max loops {self.max_loops} must be >= 1"),
-            (self.record is None or bool(self.record_topics), "record: no topics to record (--record-topics)"),
             (self.record is not None or not self.record_topics, "--record-topics needs --record OUT_BAG"),
         ]
         for ok, msg in checks:
             if not ok:
                 raise ReplayError(msg)
+        if self.record is not None and not self.record_topics:  # what a lockstep through the node produces
+            object.__setattr__(self, "record_topics", (self.lockstep_output,))
 
     @property
     def lossless(self) -> bool:
@@ -290,6 +308,9 @@ class _Player:
         self.clock_pub: Any = None
         self.clock_cls: Any = None
         self.warned_slow_ack = False
+        self.ahead = options.lockstep_ahead  # None until read from the output node (lockstep)
+        self.producer: GraphNode | None = None  # lockstep: the node publishing the output
+        self._wait_start = 0.0  # monotonic s: when the wait for subscribers began
         self.t0: float | None = None
         self.report = PlayReport(self.bag, {t.out: 0 for t in self.topics}, {t.out: t.msgtype for t in self.topics},
                                  skipped=dict(self.skipped))
@@ -342,9 +363,12 @@ class _Player:
 
     def _create_endpoints(self) -> None:
         node = self.session.node
+        if self.lock is not None:  # first: how far ahead to publish depends on the node that answers
+            self._subscribe_output()
+            self._resolve_ahead()
         for t in self.topics:
             # lockstep keeps up to lockstep_ahead + 1 frames unconfirmed: the history must hold them
-            depth = max(self.opt.window, self.opt.lockstep_ahead + 2 if self.opt.lockstep else 0)
+            depth = max(self.opt.window, self.ahead + 2 if self.lock is not None else 0)
             qos = lossless(t.qos, depth) if self.opt.lossless else t.qos
             try:
                 self.pubs[t.out] = node.create_publisher(t.cls, t.out, qos)
@@ -357,22 +381,38 @@ class _Player:
             self.clock_pub = node.create_publisher(
                 self.clock_cls, "/clock",
                 QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT))
-        if self.lock is not None:
-            self._subscribe_output()
 
     def _subscribe_output(self) -> None:
         lock, node = self.lock, self.session.node
+        domain = node.context.get_domain_id()
         deadline = time.monotonic() + self.opt.wait_timeout
+        notice = WaitNotice(f"a node publishing {lock.output} (is stmot node running on ROS_DOMAIN_ID {domain}?)")
+        def found(infos: list[Any]) -> bool:  # publishers, each with its node known
+            return bool(infos) and all(GraphNode(i.node_namespace, i.node_name).known for i in infos)
+
         infos = node.get_publishers_info_by_topic(lock.output)
-        while not infos and self.opt.lockstep_output_type is None and time.monotonic() < deadline \
-                and not self.stop.is_set():
+        # with the output's type given, its publisher may come later (the subscription then matches it)
+        while not found(infos) and (infos or self.opt.lockstep_output_type is None) \
+                and time.monotonic() < deadline and not self.stop.is_set():
+            notice.tick()
             time.sleep(POLL)
             infos = node.get_publishers_info_by_topic(lock.output)
-        msgtype = self.opt.lockstep_output_type or (infos[0].topic_type if infos else None)
-        if msgtype is None:
-            raise ReplayError(f"lockstep: no publisher of the output topic {lock.output} appeared within "
-                              f"{self.opt.wait_timeout:.1f} s (is the node running, on ROS_DOMAIN_ID "
-                              f"{node.context.get_domain_id()}?)")
+        if not infos and self.opt.lockstep_output_type is None:
+            if self.stop.is_set():
+                raise ReplayError("lockstep: stopped while waiting for a node publishing " + lock.output)
+            played = [t.out for t in self.topics]
+            idle = [t for t in played if t not in subscribed(node, played)]
+            why = (f"nothing subscribes to {', '.join(idle)}" if len(idle) == len(played) else
+                   f"{', '.join(t for t in played if t not in idle)} have subscribers")
+            raise ReplayError(f"lockstep: no node runs: within {self.opt.wait_timeout:.1f} s {why}, and nothing "
+                              f"publishes the output topic {lock.output} (start stmot node on ROS_DOMAIN_ID "
+                              f"{domain} first)")
+        if len(infos) > 1:
+            names = ", ".join(sorted(p.fqn for p in publishers_of(node, lock.output)))
+            raise ReplayError(f"lockstep: {lock.output} has {len(infos)} publishers ({names}); lockstep needs "
+                              f"exactly one (is the node running twice on ROS_DOMAIN_ID {domain}?)")
+        self.producer = GraphNode(infos[0].node_namespace, infos[0].node_name) if found(infos) else None
+        msgtype = self.opt.lockstep_output_type or infos[0].topic_type
         cls = message_class(msgtype, where=f"lockstep output topic {lock.output}")
         if not has_header(cls):
             raise ReplayError(f"lockstep output topic {lock.output}: type {msgtype} has no std_msgs/Header")
@@ -384,26 +424,100 @@ class _Player:
                                   f"{len(infos)} publisher(s) within {self.opt.wait_timeout:.1f} s")
             time.sleep(POLL)
 
-    def _wait_for_subscribers(self) -> None:
-        n = self.opt.wait_for_subscribers
-        if n <= 0:
+    def _resolve_ahead(self) -> None:
+        """Lockstep without ``lockstep_ahead``: publish as many frames ahead as the output node holds back (its
+        ``output_lag`` parameter), else none."""
+        if self.ahead is not None:
             return
+        if self.producer is None:  # no publisher of the output yet (its type was given): nothing to ask
+            self.ahead = 0
+            print("stmot replay: lockstep: no node publishes the output yet: strict lockstep (give "
+                  "--lockstep-ahead N for a node that holds frames back)", file=sys.stderr, flush=True)
+            return
+        lag = read_parameter(self.session.node, self.producer, "output_lag",
+                             min(PARAMETER_TIMEOUT, self.opt.wait_timeout))
+        if isinstance(lag, int) and not isinstance(lag, bool) and lag >= 0:
+            self.ahead = lag
+            if lag:
+                print(f"stmot replay: lockstep: {self.producer.fqn} reports each frame {lag} frames late "
+                      f"(output_lag): publishing up to {lag} frames ahead", file=sys.stderr, flush=True)
+        else:
+            self.ahead = 0
+            print(f"stmot replay: lockstep: {self.producer.fqn} has no output_lag parameter: strict lockstep "
+                  "(give --lockstep-ahead N for a node that holds frames back)", file=sys.stderr, flush=True)
+
+    def _consumers(self) -> list[GraphNode]:
+        """The nodes that publish the lockstep output or a recorded topic (the player's own excluded)."""
+        node = self.session.node
+        topics = ([self.lock.output] if self.lock is not None else []) + \
+            (list(self.opt.record_topics) if self.recorder is not None else [])
+        mine = {GraphNode(node.get_namespace(), node.get_name())}
+        if self.lock is not None and self.lock.node is not None:
+            mine.add(GraphNode(self.lock.node.get_namespace(), self.lock.node.get_name()))
+        return [c for c in dict.fromkeys(p for t in topics for p in publishers_of(node, t)) if c not in mine]
+
+    def _wait_targets(self, pubs: Mapping[str, Any]) -> Any:
+        """A function giving the topics to wait for and how many subscriptions each needs, or None when there is
+        nothing to wait for (see the module doc)."""
+        node, n = self.session.node, self.opt.wait_for_subscribers
+        if self.opt.wait_topics:
+            if unknown := [t for t in self.opt.wait_topics if t not in pubs]:
+                raise ReplayError(f"bag {self.bag}: --wait-topics {', '.join(unknown)} is not a published topic "
+                                  f"(published: {', '.join(pubs)})")
+            return lambda: (list(self.opt.wait_topics), max(n, 1))
+        def targets() -> tuple[list[str], int] | None:
+            consumers = self._consumers()  # their publishers were discovered already (lockstep, recorder)
+            if consumers:
+                return self._consumer_topics(consumers), 1
+            return (subscribed(node, self.pubs), n) if n > 0 else None
+        return targets
+
+    def _consumer_topics(self, consumers: list[GraphNode]) -> list[str]:
+        """The played topics the consumers subscribe to (none while one of them is not yet known by name); an
+        error when none of them subscribes to any for ``INPUTS_GRACE`` s (the graph fills in over a moment)."""
+        node = self.session.node
+        if not all(c.known for c in consumers):
+            return []
+        inputs = consumer_inputs(node, consumers, self.pubs)
+        if not any(inputs.values()) and time.monotonic() - self._wait_start >= INPUTS_GRACE:
+            c = consumers[0]
+            outs = [t for t in ([self.lock.output] if self.lock else []) + list(self.opt.record_topics)
+                    if c in publishers_of(node, t)]
+            theirs = subscriptions_of(node, c)
+            raise ReplayError(f"bag {self.bag}: {c.fqn} (publishing {', '.join(outs)}) subscribes to none of the "
+                              f"played topics: the bag plays {', '.join(self.pubs)}; {c.fqn} subscribes to "
+                              f"{', '.join(theirs) or 'nothing'} (rename with --remap OLD:=NEW here, or remap "
+                              f"the node's topics with --ros-args -r)")
+        return list(dict.fromkeys(t for topics in inputs.values() for t in topics))
+
+    def _wait_for_subscribers(self) -> None:
         pubs = dict(self.pubs)
         if self.clock_pub is not None:
             pubs["/clock"] = self.clock_pub
-        names = list(self.opt.wait_topics) or list(self.pubs)
-        if unknown := [t for t in names if t not in pubs]:
-            raise ReplayError(f"bag {self.bag}: --wait-topics {', '.join(unknown)} is not a published topic "
-                              f"(published: {', '.join(pubs)})")
-        deadline = time.monotonic() + self.opt.wait_timeout
+        targets = self._wait_targets(pubs)
+        self._wait_start = time.monotonic()
+        deadline = self._wait_start + self.opt.wait_timeout
+        domain = self.session.node.context.get_domain_id()
+        state: dict[str, Any] = {}
+
+        def what() -> str:
+            names, n = state["names"], state["n"]
+            return (f"{n} subscriber(s) of each of {', '.join(names)}" if names else
+                    f"a subscriber of any of {', '.join(self.pubs)}") + f" on ROS_DOMAIN_ID {domain}"
+        notice = WaitNotice(what)
         while not self.stop.is_set():
+            wanted = targets()
+            if wanted is None:  # nothing to wait for
+                return
+            names, n = wanted
+            state.update(names=names, n=n)
             short = {t: c for t in names if (c := pubs[t].get_subscription_count()) < n}
-            if not short:
+            if names and not short:
                 return
             if time.monotonic() >= deadline:
-                what = ", ".join(f"{t} has {c}" for t, c in short.items())
-                raise ReplayError(f"bag {self.bag}: waited {self.opt.wait_timeout:.1f} s for {n} subscriber(s) "
-                                  f"per topic: {what} (ROS_DOMAIN_ID {self.session.node.context.get_domain_id()})")
+                counts = ", ".join(f"{t} has {c}" for t, c in short.items()) or "no played topic has one"
+                raise ReplayError(f"bag {self.bag}: waited {self.opt.wait_timeout:.1f} s for {what()}: {counts}")
+            notice.tick()
             self.session.check()
             time.sleep(POLL)
 
@@ -471,7 +585,7 @@ class _Player:
         waited = False
         if k > self.lock.highest:
             if self.lock.pending:
-                if not self._wait_frames_before(k - self.opt.lockstep_ahead):
+                if not self._wait_frames_before(k - self.ahead):
                     return None
                 waited = True
             self.lock.highest = k
@@ -616,7 +730,7 @@ class _Player:
         if opt.record is not None:
             self.recorder = Recorder(opt.record, opt.record_topics, self.session.node, overwrite=opt.overwrite,
                                      log_time=opt.record_log_time, depth=opt.record_depth,
-                                     discovery_timeout=opt.wait_timeout)
+                                     discovery_timeout=opt.wait_timeout, custom_data=self._recording_metadata())
             self.recorder.open()
         self._wait_for_subscribers()
         if opt.progress:
@@ -639,6 +753,27 @@ class _Player:
                 self.recorder.wait_count(self.lock.output, self.lock.received, timeout=10.0, stop=self.stop)
             if self.recorder is not None:
                 self.recorder.wait_idle(opt.record_idle, timeout=max(opt.record_idle * 10, 10.0), stop=self.stop)
+
+    def _recording_metadata(self) -> dict[str, str]:
+        """What ``stmot export`` needs of a recording, taken from the played bag: its frame clock (from its
+        ``custom_data``, else its camera_info stamps) and sequence name; a warning and the rest when the bag does
+        not tell."""
+        from stmot_ros.bags.reader import BagReader
+
+        custom = {"stmot.source_bag": str(self.bag.resolve())}
+        try:
+            with BagReader(self.bag) as reader:
+                played = reader.custom_data
+                clock = reader.frame_clock()
+        except StmotError as exc:
+            print(f"stmot replay: warning: the recording gets no frame clock (stmot export will need "
+                  f"--frame-rate and --start-time): {exc}", file=sys.stderr, flush=True)
+            return custom
+        custom.update({"stmot.frame_rate": f"{clock.frame_rate:.17g}", "stmot.start_time_ns": str(clock.start_ns),
+                       "stmot.sequence": played.get("stmot.sequence", self.bag.name)})
+        if "stmot.frames" in played:
+            custom["stmot.frames"] = played["stmot.frames"]
+        return custom
 
     def _finish(self) -> None:
         """Close the progress bar and the recording, and remove the player's endpoints (also after errors)."""

@@ -14,7 +14,8 @@
 * **Log time.** ``log_time="receive"`` (default, as rosbag2): the time the message was received, from the
   middleware's reception timestamp (ns since the epoch, system clock). ``log_time="header"``: the message's
   header stamp, which lines the recording up with the played bag's stamps (for a type without a header the
-  receive time is used). The choice is stored in the bag's ``custom_data`` (``stmot.log_time``).
+  receive time is used). The choice is stored in the bag's ``custom_data`` (``stmot.log_time``), beside the
+  caller's ``custom_data`` (the player's: the played bag's frame clock and sequence).
 * **Always a valid bag.** The bag is written under a temporary name beside the target,
   ``.NAME.partial-XXXXXXXX/NAME``, and renamed to ``NAME`` when it is closed: at the end of the ``with`` block
   however it ends (an exception, ``KeyboardInterrupt`` after SIGINT, SIGTERM handled by the caller), so a
@@ -104,7 +105,7 @@ class Recorder:
     def __init__(self, out: Path | str, topics: Sequence[str], node: Node | None = None, *,
                  overwrite: bool = False, log_time: LogTime = "receive", depth: int = 100,
                  discovery_timeout: float = 30.0, types: Mapping[str, str] | None = None,
-                 shm_profile: bool = True) -> None:
+                 shm_profile: bool = True, custom_data: Mapping[str, str] | None = None) -> None:
         from msg_adapters.typestore import typestore
 
         if log_time not in ("receive", "header"):
@@ -120,6 +121,7 @@ class Recorder:
         self.discovery_timeout = discovery_timeout
         self.overwrite = overwrite
         self._types = dict(types or {})
+        self._custom = {**(custom_data or {}), "stmot.log_time": log_time}
         self._store = typestore()
         self._session = RosSession(node, name="stmot_recorder", shm_profile=shm_profile)
         self._lock = threading.Lock()
@@ -150,7 +152,8 @@ class Recorder:
         self._tmp_root.mkdir()
         try:
             self._writer = Writer(self._tmp_root / self.out.name, version=9, storage_plugin=StoragePlugin.MCAP)
-            self._writer.set_custom_data("stmot.log_time", self.log_time)
+            for key, value in self._custom.items():
+                self._writer.set_custom_data(key, value)
             self._writer.open()
             self._session.__enter__()
             self._subscribe_all()
@@ -164,10 +167,15 @@ class Recorder:
         return self._session.node
 
     def _discover(self, topic: str, deadline: float) -> list[Any]:
+        from stmot_ros.replay.graph import WaitNotice
+
+        notice = WaitNotice(f"a publisher of {topic} to record (on ROS_DOMAIN_ID "
+                            f"{self.node.context.get_domain_id()})")
         while True:
             infos = self.node.get_publishers_info_by_topic(topic)
             if infos or time.monotonic() >= deadline:
                 return infos
+            notice.tick()
             time.sleep(POLL)
 
     def _subscribe_all(self) -> None:

@@ -66,9 +66,9 @@ class Harness:
         self.executor.add_node(self.node)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE) if reliable else qos_profile_sensor_data
         self.f = RclpyFactory()
-        self.pub_image = self.node.create_publisher(Image, "/image", qos)
+        self.pub_image = self.node.create_publisher(Image, "/camera/image_raw", qos)
         self.pub_dets = self.node.create_publisher(Detection2DArray, "/detections", qos)
-        self.pub_info = self.node.create_publisher(CameraInfo, "/camera_info", qos)
+        self.pub_info = self.node.create_publisher(CameraInfo, "/camera/camera_info", qos)
         self.pub_odom = self.node.create_publisher(Odometry, "/odom", qos)
         self.tracks: dict[int, Any] = {}
         self.diagnostics: list[Any] = []

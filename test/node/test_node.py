@@ -13,7 +13,7 @@ from test.ros_env import claim_domain
 pytest.importorskip("vision_msgs.msg")
 
 BASE_ARGS = ["-p", "reliable:=true", "-p", "calibrate:=false", "-p", "diagnostics_period:=0.2",
-             "-r", "image:=/image", "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
+             "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
 T0 = 1_700_000_000 * NS
 PERIOD = NS // 25
 
@@ -168,9 +168,9 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
     from msg_adapters.geometry import odometry
     from visualization_msgs.msg import MarkerArray
     args = ["-p", "calibrate:=true", "-p", "camera_height:=1.5", "-p", "camera_pitch:=0.0",
-            "-p", "safe_distance:=50.0", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2", "-r", "image:=/image",
-            "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "camera_info:=/camera_info",
-            "-r", "odom:=/odom", "-r", "tracks/markers:=/markers"]
+            "-p", "safe_distance:=50.0", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2",
+            "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "odom:=/odom",
+            "-r", "tracks/markers:=/markers"]
     calib = CameraCalibration(320, 240, (160.0, 0.0, 160.0, 0.0, 160.0, 120.0, 0.0, 0.0, 1.0))
     markers: list = []
     with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
@@ -220,8 +220,7 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
 
 
 CALIB_ARGS = ["-p", "calibrate:=true", "-p", "preset:=online", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2",
-              "-r", "image:=/image", "-r", "detections:=/detections", "-r", "tracks:=/tracks",
-              "-r", "camera_info:=/camera_info", "-r", "odom:=/odom"]
+              "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "odom:=/odom"]
 
 
 def _diag(h, key: str, value: str) -> bool:  # type: ignore[no-untyped-def]
@@ -278,10 +277,12 @@ def test_first_frame_waits_for_the_first_camera_info_and_odometry(tmp_path: Path
 
 
 def test_output_lag_publishes_each_frame_late_with_its_own_stamp_then_flushes(tmp_path: Path) -> None:
-    """Default preset: output_lag 5, min_hits 6. Frame k's tracks come after frame k+5 went in, back-filled from
-    the first frame; the last 5 come after flush_timeout without frames; a resumed stream counts the flush."""
-    lag = preset("default").output_lag
-    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+    """near-online preset: output_lag 5, min_hits 6. Frame k's tracks come after frame k+5 went in, back-filled
+    from the first frame; the last 5 come after flush_timeout without frames; a resumed stream counts the flush."""
+    lag = preset("near-online").output_lag
+    assert lag == 5 and preset("default").output_lag == 0
+    args = [*BASE_ARGS, "-p", "preset:=near-online"]
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
         h.wait_ready()
         for k in range(12):
             img, boxes = scene_frame(k)
@@ -302,8 +303,8 @@ def test_output_lag_publishes_each_frame_late_with_its_own_stamp_then_flushes(tm
 
 
 def test_output_lag_zero_publishes_each_frame_at_once(tmp_path: Path) -> None:
-    with claim_domain() as claim, node_process(claim, [*BASE_ARGS, "-p", "output_lag:=0"], tmp_path / "node.log"), \
-            harness(claim) as h:
+    args = [*BASE_ARGS, "-p", "preset:=near-online", "-p", "output_lag:=0"]
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
         h.wait_ready()
         for k in range(8):
             img, boxes = scene_frame(k)
@@ -316,7 +317,7 @@ def test_incompatible_qos_is_reported_naming_the_peer(tmp_path: Path) -> None:
     """The node's endpoints have no QoS event handlers: its diagnostics find the peers whose QoS cannot match
     in the graph (best-effort publishers, the node reliable), name them, and log each once."""
     from msg_adapters.diagnostics import diagnostic_values
-    line = "/image: publisher /stmot_test_harness has incompatible QoS"
+    line = "/camera/image_raw: publisher /stmot_test_harness has incompatible QoS"
     with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), \
             harness(claim, reliable=False) as h:
         def reported() -> bool:
