@@ -22,6 +22,8 @@ from typing import Sequence
 
 from stmot_ros.errors import StmotError
 
+BAG_HELP = "rosbag2 folder (metadata.yaml + .mcap/.db3), a .mcap or .db3 file, or a ROS 1 .bag file"
+
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="YAML file of tracker settings (on top of the preset)")
@@ -321,7 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_convert)
 
     p = sub.add_parser("export", help="a Detection2DArray topic of a bag -> MOTChallenge rows")
-    p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
+    p.add_argument("bag", type=Path, help=BAG_HELP)
     p.add_argument("--topic", default="/tracks",
                    help="Detection2DArray topic, e.g. /ground_truth (default /tracks, what the node publishes)")
     p.add_argument("-o", "--output", type=Path, required=True, help="MOTChallenge .txt to write")
@@ -356,7 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_synth)
 
     p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
-    p.add_argument("bag", type=Path, help="bag folder (holding metadata.yaml)")
+    p.add_argument("bag", type=Path, help=BAG_HELP)
     p.set_defaults(func=cmd_info)
     return parser
 

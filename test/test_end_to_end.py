@@ -18,6 +18,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
@@ -25,6 +26,7 @@ from typing import Iterator
 import numpy as np
 import pytest
 
+from stmot_ros.bags.info import bag_info
 from test.ros_env import DomainClaim, claim_domain
 
 pytest.importorskip("vision_msgs.msg")
@@ -88,6 +90,9 @@ def _pipeline(root: Path, work: Path, seq: Path, name: str, mode: str, *node_arg
     with claim_domain() as claim, stmot_node(claim, work / "node.log", *node_args):
         played = stmot("replay", str(bag), *replay, "--record", "rec", cwd=work, env=claim.env())
     assert "recorded" in played.stdout
+    custom = bag_info(work / "rec").custom_data  # what export needs, from the played bag
+    assert custom["stmot.sequence"] == name and float(custom["stmot.frame_rate"]) > 0, custom
+    assert "images on /camera/image_raw/compressed (compressed)" in (work / "node.log").read_text()
     stmot("export", "rec", "-o", f"res/{name}.txt", cwd=work)
     return stmot("eval", "--gt", str(seq), "--results", "res", cwd=work).stdout
 
@@ -130,3 +135,79 @@ def test_lockstep_runs_ahead_of_a_node_that_holds_frames_back(campus: tuple[Path
     online, ref = _rows(work / "res" / "TUD-Campus.txt"), _rows(tmp_path / "offline" / "TUD-Campus.txt")
     assert online.shape == ref.shape
     np.testing.assert_allclose(online, ref, atol=0.011)  # a stall mid-stream would have flushed frames early
+
+
+def _replay_fails(bag: Path, claim: DomainClaim, cwd: Path, *args: str) -> str:
+    """``stmot replay BAG --lockstep ARGS`` must fail with exit code 2 and one error line; returns that line."""
+    proc = subprocess.run([sys.executable, "-m", "stmot_ros.cli", "replay", str(bag), "--lockstep", *args],
+                          cwd=cwd, env=claim.env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1, proc.stderr
+    return errors[0]
+
+
+def _wait_for_log(log: Path, text: str, timeout: float = 30.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        content = log.read_text(errors="replace")
+        if text in content:
+            return content
+        time.sleep(0.05)
+    raise AssertionError(f"{log}: no {text!r} within {timeout} s:\n{log.read_text(errors='replace')}")
+
+
+def test_replay_with_no_node_says_nothing_subscribes(campus: tuple[Path, Path], tmp_path: Path) -> None:
+    root, _ = campus
+    with claim_domain() as claim:
+        line = _replay_fails(root / "bags" / "TUD-Campus", claim, tmp_path, "--wait-timeout", "2")
+    assert "within 2.0 s nothing subscribes to" in line and "nothing publishes the output topic /tracks" in line
+    assert "/camera/image_raw/compressed" in line and "/detections" in line and "ROS_DOMAIN_ID" in line
+
+
+def test_replay_names_the_bag_topics_a_node_does_not_subscribe_to(campus: tuple[Path, Path],
+                                                                   tmp_path: Path) -> None:
+    root, _ = campus
+    with claim_domain() as claim, stmot_node(claim, tmp_path / "node.log", "-r", "camera/image_raw:=/front/image",
+                                             "-r", "detections:=/front/detections"):
+        line = _replay_fails(root / "bags" / "TUD-Campus", claim, tmp_path)
+    assert "/stmot_node (publishing /tracks) does not subscribe to" in line
+    assert "/camera/image_raw/compressed" in line.split("it subscribes to")[0]
+    assert "/front/image/compressed" in line.split("it subscribes to")[1] and "/front/detections" in line
+
+
+def test_a_node_started_twice_on_one_domain_is_named(campus: tuple[Path, Path], tmp_path: Path) -> None:
+    """Both nodes say that /tracks has two publishers (one ERROR line each, and ERROR diagnostics); the node
+    waiting without input says for what; lockstep refuses to run against two producers."""
+    root, _ = campus
+    logs = [tmp_path / "node1.log", tmp_path / "node2.log"]
+    with claim_domain() as claim, stmot_node(claim, logs[0]), stmot_node(claim, logs[1]):
+        for log in logs:
+            content = _wait_for_log(log, "/tracks has 2 publishers (/stmot_node, /stmot_node)")
+            assert content.count("has 2 publishers") == 1 and "is the node running twice" in content
+            assert "waiting for input on /camera/image_raw/compressed (compressed) or /camera/image_raw (raw) " \
+                   "and /detections" in content
+        line = _replay_fails(root / "bags" / "TUD-Campus", claim, tmp_path)
+    assert "/tracks has 2 publishers (/stmot_node, /stmot_node); lockstep needs exactly one" in line
+
+
+@pytest.mark.parametrize("fmt", ["sqlite3", "ros1"])
+def test_a_bag_rewritten_as_sqlite3_or_ros1_replays_like_the_mcap_original(campus: tuple[Path, Path],
+                                                                            tmp_path: Path, fmt: str) -> None:
+    """``rosbags-convert`` of the converted bag into rosbag2 SQLite 3 and into a ROS 1 .bag: the zero-flag
+    pipeline gives the rows of the MCAP original (which equal ``stmot track``, shown above)."""
+    from test.bags.formats import rewrite_bag
+
+    root, seq = campus
+    bag = rewrite_bag(root / "bags" / "TUD-Campus",
+                      tmp_path / ("TUD-Campus.bag" if fmt == "ros1" else "TUD-Campus"), fmt)
+    work = tmp_path / "run"
+    work.mkdir()
+    with claim_domain() as claim, stmot_node(claim, work / "node.log"):
+        stmot("replay", str(bag), "--lockstep", "--record", "rec", cwd=work, env=claim.env())
+    assert bag_info(work / "rec").custom_data["stmot.sequence"] == "TUD-Campus"
+    stmot("export", "rec", "-o", "res/TUD-Campus.txt", cwd=work)
+    online, ref = _rows(work / "res" / "TUD-Campus.txt"), _rows(root / "offline" / "TUD-Campus.txt")
+    assert online.shape == ref.shape
+    np.testing.assert_allclose(online, ref, atol=0.011)

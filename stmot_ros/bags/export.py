@@ -11,6 +11,10 @@ with the box in tlwh pixels (from ``bbox`` centre and size), ``id`` the Detectio
 appearance, and reported), ``score`` = ``results[0].hypothesis.score`` (1 when there are no results).
 Numbers are written with up to 6 decimals, trailing zeros dropped, so integer MOT15 boxes come back as
 written. Rows are sorted by frame, then id. The file is written atomically.
+
+The bag may be of any format :class:`BagReader` reads (rosbag2 folder, lone ``.mcap`` / ``.db3`` file, ROS 1
+``.bag``); without stmot's ``custom_data`` (a lone file, a ROS 1 bag, a bag rewritten by rosbags-convert), the
+clock comes from the ``/camera/camera_info`` stamps, which gives the same frames for a bag of ``stmot convert``.
 """
 from __future__ import annotations
 
@@ -62,6 +66,8 @@ def read_topic_rows(bag: Path | str, topic: str, *, frame_rate: float | None = N
                 rows = detection_array_rows(msg)
             except AdapterError as e:
                 raise BagError(f"{bag}: {topic} message {count}: {e}") from e
+            except AttributeError as e:  # another layout, e.g. ROS 1's vision_msgs 1.x (results[].score, no class_id)
+                raise BagError(f"{bag}: {topic} message {count}: not a vision_msgs 4.x Detection2DArray: {e}") from e
             try:
                 frame = clock.frame(rows.stamp_ns, tolerance)
             except ValueError as e:

@@ -1,4 +1,10 @@
-"""``stmot info``: what ``ros2 bag info`` (Jazzy) prints, read from the bag's ``metadata.yaml``."""
+"""``stmot info``: what ``ros2 bag info`` (Jazzy) prints.
+
+A rosbag2 folder is summarized from its ``metadata.yaml`` (a file inside the folder stands for it); a lone
+``.mcap`` or ``.db3`` file and a ROS 1 ``.bag`` file from their own index, read with rosbags (storage id
+``mcap``, ``sqlite3`` or ``rosbag1``; a ROS 1 bag's serialization format is ``ros1``; type names as rosbags
+gives them, e.g. ``sensor_msgs/msg/Image``). :func:`locate_bag` tells which of these a path is.
+"""
 from __future__ import annotations
 
 import time
@@ -9,6 +15,10 @@ from typing import Any
 import yaml
 
 from stmot_ros.bags.errors import BagError
+
+FORMATS = "a rosbag2 folder (metadata.yaml with .mcap or .db3 files), a .mcap or .db3 file, or a ROS 1 .bag file"
+STORAGE_NAMES = {"rosbag2": "a rosbag2 bag", "mcap": "an MCAP file", "sqlite3": "a SQLite 3 file",
+                 "rosbag1": "a ROS 1 bag"}
 
 _INDENT = " " * 19
 
@@ -75,12 +85,76 @@ def _size(n: int) -> str:
     return f"{size:.0f} {units[unit]}" if unit == 0 else f"{size:.1f} {units[unit]}"
 
 
-def bag_info(path: Path | str) -> BagInfo:
-    """Read ``path/metadata.yaml``; BagError names the bag and the missing or malformed field."""
+@dataclass(frozen=True)
+class BagLocation:
+    """What a bag path designates: ``path`` to open (the folder of a rosbag2 bag, else the file) and
+    ``format``: ``rosbag2`` (folder with metadata.yaml), ``mcap`` or ``sqlite3`` (a lone file), ``rosbag1``."""
+
+    path: Path
+    format: str
+
+
+def locate_bag(path: Path | str) -> BagLocation:
+    """The :class:`BagLocation` of ``path``; a file inside a rosbag2 folder stands for the folder. BagError
+    naming ``path`` when it is missing or of none of the formats."""
     path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: not found")
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml); expected {FORMATS}")
+        return BagLocation(path, "rosbag2")
+    if path.suffix == ".bag":
+        return BagLocation(path, "rosbag1")
+    if (path.parent / "metadata.yaml").is_file():
+        return BagLocation(path.parent, "rosbag2")
+    if path.suffix in (".mcap", ".db3"):
+        return BagLocation(path, "mcap" if path.suffix == ".mcap" else "sqlite3")
+    raise BagError(f"{path}: not a bag; expected {FORMATS}")
+
+
+def bag_info(path: Path | str) -> BagInfo:
+    """The summary of the bag ``path`` (any format of :func:`locate_bag`); BagError names the bag and the
+    missing or malformed field, or why the file cannot be read."""
+    loc = locate_bag(path)
+    if loc.format == "rosbag2":
+        return _metadata_info(loc.path)
+    return _index_info(Path(path), loc)
+
+
+def _index_info(given: Path, loc: BagLocation) -> BagInfo:
+    """The summary of a lone .mcap / .db3 file or a ROS 1 bag, from its index (rosbags)."""
+    from rosbags.rosbag1 import Reader as Reader1
+    from rosbags.rosbag2 import Reader as Reader2
+
+    try:
+        reader: Any = Reader1(loc.path) if loc.format == "rosbag1" else Reader2(loc.path)
+        reader.open()
+    except Exception as e:  # rosbags' ReaderError, OSError, struct.error ... for a damaged or foreign file
+        raise BagError(f"{given}: cannot read {STORAGE_NAMES[loc.format]}: {e}") from e
+    try:
+        by_topic: dict[str, list[Any]] = {}
+        for c in reader.connections:
+            by_topic.setdefault(c.topic, []).append(c)
+        topics = tuple(
+            TopicSummary(name, ", ".join(sorted({c.msgtype for c in conns})), sum(c.msgcount for c in conns),
+                         ", ".join(sorted({getattr(c.ext, "serialization_format", "ros1") for c in conns})))
+            for name, conns in by_topic.items())
+        count = int(reader.message_count)
+        start = int(reader.start_time) if count else 0
+        duration = int(reader.duration) - 1 if count else 0  # rosbags: end = last + 1; rosbag2: last - first
+        distro = "" if loc.format == "rosbag1" else str(reader.ros_distro or "")
+        custom = getattr(getattr(reader, "storage", None), "metadata", None)
+        custom_data = {str(k): str(v) for k, v in (getattr(custom, "custom", None) or {}).items()}
+    finally:
+        reader.close()
+    return BagInfo(given, (loc.path.name,), loc.path.stat().st_size, loc.format, distro, start, duration, count,
+                   topics, custom_data)
+
+
+def _metadata_info(path: Path) -> BagInfo:
+    """Read ``path/metadata.yaml``; BagError names the bag and the missing or malformed field."""
     meta_file = path / "metadata.yaml"
-    if not meta_file.is_file():
-        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml)")
     try:
         doc = yaml.load(meta_file.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         meta: dict[str, Any] = doc["rosbag2_bagfile_information"]

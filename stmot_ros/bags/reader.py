@@ -1,8 +1,12 @@
-"""``BagReader``: a rosbag2 bag (MCAP or SQLite3, any recorder) read with rosbags, and the frame clock that
-maps stamps back to 1-based MOTChallenge frame numbers.
+"""``BagReader``: a bag read with rosbags, and the frame clock that maps stamps back to 1-based MOTChallenge
+frame numbers.
 
-Messages are deserialized with the definitions embedded in the bag (rosbags' AnyReader checks them against
-their RIHS01 hashes); a bag without embedded definitions falls back to ROS 2 Jazzy's types plus vision_msgs.
+A bag is a rosbag2 folder (MCAP or SQLite 3, any recorder; a file inside it stands for the folder), a lone
+``.mcap`` or ``.db3`` file, or a ROS 1 ``.bag`` file (see :func:`stmot_ros.bags.info.locate_bag`). Messages are
+deserialized with the definitions embedded in the bag (rosbags' AnyReader checks them against their RIHS01
+hashes, or a ROS 1 bag's MD5 sums); a bag without embedded definitions falls back to ROS 2 Jazzy's types plus
+vision_msgs. A ROS 1 message keeps its ROS 1 fields (``header.seq`` too); type names are rosbags' ROS 2 style
+(``sensor_msgs/msg/CameraInfo``). Only a rosbag2 folder has ``custom_data``.
 """
 from __future__ import annotations
 
@@ -15,13 +19,14 @@ from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import ReaderError as Reader1Error
+from rosbags.rosbag2 import ReaderError as Reader2Error
 
 from msg_adapters.common import header_ns
 from msg_adapters.typestore import typestore
 from stmot_ros.bags import topics as T
 from stmot_ros.bags.errors import BagError
-from stmot_ros.bags.info import bag_info
-from stmot_ros.bags.writer import is_bag
+from stmot_ros.bags.info import STORAGE_NAMES, BagLocation, bag_info, locate_bag
 
 
 @dataclass(frozen=True)
@@ -47,23 +52,30 @@ class FrameClock:
 
 
 class BagReader:
-    """Context manager over one bag folder (holding ``metadata.yaml``)."""
+    """Context manager over one bag (any format of :func:`~stmot_ros.bags.info.locate_bag`)."""
 
     def __init__(self, path: Path | str) -> None:
         self.path = Path(path)
         self._reader: AnyReader | None = None
         self._custom: dict[str, str] | None = None
+        self._location: BagLocation | None = None
 
     def __enter__(self) -> BagReader:
-        if not is_bag(self.path):
-            raise BagError(f"{self.path}: not a rosbag2 bag (a folder holding metadata.yaml)")
-        reader = AnyReader([self.path], default_typestore=typestore())
+        loc = locate_bag(self.path)
         try:
+            reader = AnyReader([loc.path], default_typestore=typestore())
             reader.open()
-        except (AnyReaderError, OSError, KeyError, ValueError) as e:
-            raise BagError(f"{self.path}: cannot read bag: {e}") from e
-        self._reader = reader
+        except Exception as e:  # rosbags' AnyReaderError, OSError, KeyError ... for a damaged or foreign file
+            raise BagError(f"{self.path}: cannot read {STORAGE_NAMES[loc.format]}: {e}") from e
+        self._reader, self._location = reader, loc
         return self
+
+    @property
+    def format(self) -> str:
+        """``rosbag2`` (a folder), ``mcap``, ``sqlite3`` (a lone file) or ``rosbag1``."""
+        if self._location is None:
+            raise BagError(f"{self.path}: bag is not open")
+        return self._location.format
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
@@ -84,9 +96,10 @@ class BagReader:
 
     @property
     def custom_data(self) -> dict[str, str]:
-        """``custom_data`` of metadata.yaml (empty if none)."""
+        """``custom_data`` of metadata.yaml (empty if none, and for a lone file or a ROS 1 bag)."""
         if self._custom is None:
-            self._custom = bag_info(self.path).custom_data
+            loc = self._location
+            self._custom = bag_info(loc.path).custom_data if loc is not None and loc.format == "rosbag2" else {}
         return dict(self._custom)
 
     def messages(self, topic: str) -> Iterator[tuple[int, Any]]:
@@ -99,6 +112,8 @@ class BagReader:
                 yield stamp, self.reader.deserialize(raw, conn.msgtype)
         except AnyReaderError as e:
             raise BagError(f"{self.path}: {topic}: cannot decode message: {e}") from e
+        except (Reader1Error, Reader2Error, OSError) as e:  # a damaged chunk, a truncated file
+            raise BagError(f"{self.path}: {topic}: cannot read messages: {e}") from e
 
     def frame_clock(self, *, frame_rate: float | None = None, start_ns: int | None = None) -> FrameClock:
         """The clock of the bag's frames. Given values win; missing ones come from ``custom_data``

@@ -1,4 +1,4 @@
-"""``stmot replay BAG [options]``: play a rosbag2 (MCAP) bag over ROS 2, optionally recording topics meanwhile.
+"""``stmot replay BAG [options]``: play a bag (rosbag2 MCAP or SQLite 3, or ROS 1) over ROS 2, optionally recording.
 
     stmot replay BAG                                   # every topic, recorded timing and QoS
     stmot replay BAG --lockstep --record rec           # frame by frame through the node, recording /tracks
@@ -36,7 +36,8 @@ EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``replay`` arguments to ``p``."""
-    p.add_argument("bag", type=Path, help="rosbag2 bag folder (metadata.yaml + .mcap), or the .mcap inside it")
+    p.add_argument("bag", type=Path, help="rosbag2 folder (metadata.yaml + .mcap/.db3), a .mcap or .db3 file, or a "
+                                          "ROS 1 .bag file")
     g = p.add_argument_group("what to play")
     g.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="play only these bag topics")
     g.add_argument("--remap", action="append", default=[], metavar="OLD:=NEW",

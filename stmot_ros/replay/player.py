@@ -1,4 +1,5 @@
-"""``play``: what ``ros2 bag play`` (and, with ``record``, ``ros2 bag record``) does, for rosbag2 MCAP bags.
+"""``play``: what ``ros2 bag play`` (and, with ``record``, ``ros2 bag record``) does, for rosbag2 (MCAP, SQLite 3)
+and ROS 1 bags (:func:`stmot_ros.replay.bag.open_reader`).
 
     report = play(Path("bags/TUD-Campus"), PlayOptions(rate=0, wait_for_subscribers=1))
     print(report.summary())
@@ -407,10 +408,7 @@ class _Player:
             raise ReplayError(f"lockstep: no node runs: within {self.opt.wait_timeout:.1f} s {why}, and nothing "
                               f"publishes the output topic {lock.output} (start stmot node on ROS_DOMAIN_ID "
                               f"{domain} first)")
-        if len(infos) > 1:
-            names = ", ".join(sorted(p.fqn for p in publishers_of(node, lock.output)))
-            raise ReplayError(f"lockstep: {lock.output} has {len(infos)} publishers ({names}); lockstep needs "
-                              f"exactly one (is the node running twice on ROS_DOMAIN_ID {domain}?)")
+        self._check_one_producer(len(infos))
         self.producer = GraphNode(infos[0].node_namespace, infos[0].node_name) if found(infos) else None
         msgtype = self.opt.lockstep_output_type or infos[0].topic_type
         cls = message_class(msgtype, where=f"lockstep output topic {lock.output}")
@@ -423,6 +421,24 @@ class _Player:
                 raise ReplayError(f"lockstep: the subscription to {lock.output} did not match its "
                                   f"{len(infos)} publisher(s) within {self.opt.wait_timeout:.1f} s")
             time.sleep(POLL)
+
+    def _check_one_producer(self, count: int | None = None) -> None:
+        """Lockstep answers to one node: an error naming the publishers of the output when there are more (a
+        node started twice would answer every frame twice). ``count``: the publishers as the graph has them;
+        default, those the output subscription matched (cheap enough for every frame)."""
+        lock = self.lock
+        if count is None:
+            count = lock.subscription.get_publisher_count() if lock.subscription is not None else 0
+        if count > 1:
+            node = self.session.node
+            deadline = time.monotonic() + INPUTS_GRACE  # the graph may not know every publisher's node yet
+            found = publishers_of(node, lock.output)
+            while not all(p.known for p in found) and time.monotonic() < deadline:
+                time.sleep(POLL)
+                found = publishers_of(node, lock.output)
+            names = ", ".join(sorted(p.fqn for p in found))
+            raise ReplayError(f"lockstep: {lock.output} has {count} publishers ({names}); lockstep needs exactly "
+                              f"one (is the node running twice on ROS_DOMAIN_ID {node.context.get_domain_id()}?)")
 
     def _resolve_ahead(self) -> None:
         """Lockstep without ``lockstep_ahead``: publish as many frames ahead as the output node holds back (its
@@ -479,15 +495,22 @@ class _Player:
         if not all(c.known for c in consumers):
             return []
         inputs = consumer_inputs(node, consumers, self.pubs)
-        if not any(inputs.values()) and time.monotonic() - self._wait_start >= INPUTS_GRACE:
-            c = consumers[0]
+        # lockstep: the node answering must read the frames; otherwise some consumer must read something
+        deaf = next((c for c in consumers if self.lock is not None and c == self.producer
+                     and self.lock.topic.out not in inputs[c]), None)
+        if deaf is None and not any(inputs.values()):
+            deaf = consumers[0]
+        if deaf is not None and time.monotonic() - self._wait_start < INPUTS_GRACE:
+            return []  # not yet: keep waiting (the graph may still be filling in)
+        if deaf is not None:
             outs = [t for t in ([self.lock.output] if self.lock else []) + list(self.opt.record_topics)
-                    if c in publishers_of(node, t)]
-            theirs = subscriptions_of(node, c)
-            raise ReplayError(f"bag {self.bag}: {c.fqn} (publishing {', '.join(outs)}) subscribes to none of the "
-                              f"played topics: the bag plays {', '.join(self.pubs)}; {c.fqn} subscribes to "
-                              f"{', '.join(theirs) or 'nothing'} (rename with --remap OLD:=NEW here, or remap "
-                              f"the node's topics with --ros-args -r)")
+                    if deaf in publishers_of(node, t)]
+            missing = [t for t in self.pubs if t not in inputs[deaf]]
+            theirs = subscriptions_of(node, deaf)
+            raise ReplayError(f"bag {self.bag}: {deaf.fqn} (publishing {', '.join(outs)}) does not subscribe to "
+                              f"{', '.join(missing)} of the bag{' (the lockstep frames)' if self.lock else ''}; it "
+                              f"subscribes to {', '.join(theirs) or 'nothing'} (rename the bag's topics with "
+                              f"--remap OLD:=NEW, or the node's with --ros-args -r)")
         return list(dict.fromkeys(t for topics in inputs.values() for t in topics))
 
     def _wait_for_subscribers(self) -> None:
@@ -513,6 +536,8 @@ class _Player:
             state.update(names=names, n=n)
             short = {t: c for t in names if (c := pubs[t].get_subscription_count()) < n}
             if names and not short:
+                if self.lock is not None:
+                    self._check_one_producer(len(publishers_of(self.session.node, self.lock.output)))
                 return
             if time.monotonic() >= deadline:
                 counts = ", ".join(f"{t} has {c}" for t, c in short.items()) or "no played topic has one"
@@ -565,6 +590,7 @@ class _Player:
                         f"{len(lock.frames)} ({lock.topic.name} and the messages sharing its stamp) was "
                         f"published (bag {self.bag})")
                 lock.wait_output(min(POLL * 5, remaining))
+            self._check_one_producer()
             self.session.check()
             del lock.pending[stamp]
             self.report.frames += 1
@@ -770,7 +796,8 @@ class _Player:
                   f"--frame-rate and --start-time): {exc}", file=sys.stderr, flush=True)
             return custom
         custom.update({"stmot.frame_rate": f"{clock.frame_rate:.17g}", "stmot.start_time_ns": str(clock.start_ns),
-                       "stmot.sequence": played.get("stmot.sequence", self.bag.name)})
+                       "stmot.sequence": played.get("stmot.sequence",
+                                                    self.bag.stem if self.bag.is_file() else self.bag.name)})
         if "stmot.frames" in played:
             custom["stmot.frames"] = played["stmot.frames"]
         return custom

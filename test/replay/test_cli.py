@@ -10,7 +10,7 @@ import pytest
 
 from stmot_ros.errors import StmotError
 from stmot_ros.replay import PlayOptions, ReplayError, play
-from stmot_ros.replay.cli import add_parser, main, options_from_args, run
+from stmot_ros.replay.cli import add_parser, configure_parser, main, options_from_args, run
 from test.replay.bags import DETS, IMAGE, BagInfo, make_unknown_type_bag
 from test.replay.helpers import replay
 from test.ros_env import DomainClaim
@@ -66,7 +66,7 @@ def test_skip_unknown_types_plays_the_rest(tmp_path: Path, domain: DomainClaim) 
     (["--rate", "-1"], "rate -1.0 must be >= 0"),
     (["--window", "0"], "window 0"),
     (["--record-topics", "/tracks"], "needs --record"),
-    (["--record", "x"], "no topics to record"),
+    (["--lockstep-ahead", "-1"], "lockstep ahead -1 must be >= 0"),
     (["--remap", "/a=/b"], "expected OLD:=NEW"),
     (["--start-offset", "99"], "past its end"),
     (["--clock", "0"], "clock rate"),
@@ -75,6 +75,13 @@ def test_skip_unknown_types_plays_the_rest(tmp_path: Path, domain: DomainClaim) 
 def test_bad_options(bag30: BagInfo, args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([str(bag30.path), *args]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_defaults_need_no_flags(bag30: BagInfo, tmp_path: Path) -> None:
+    """--record alone records the lockstep output; lockstep-ahead is left to the node's output_lag."""
+    opt = options_from_args(configure_parser(argparse.ArgumentParser()).parse_args(
+        [str(bag30.path), "--lockstep", "--record", str(tmp_path / "rec")]))
+    assert opt.record_topics == ("/tracks",) and opt.lockstep_ahead is None and opt.wait_for_subscribers == 0
 
 
 def test_subcommand_wiring(bag30: BagInfo, tmp_path: Path) -> None:

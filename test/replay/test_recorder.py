@@ -75,7 +75,8 @@ def test_record_the_echo_node(bag30: BagInfo, domain: DomainClaim, tmp_path: Pat
     assert decoded["/tracks"][7].header.stamp.nanosec == bag30.stamps[7][1]
     meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
-    assert meta["custom_data"] == {"stmot.log_time": "receive"}
+    # the played bag has no frame clock (no custom_data, no camera_info): only where it came from
+    assert meta["custom_data"] == {"stmot.log_time": "receive", "stmot.source_bag": str(bag30.path.resolve())}
     topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
     assert topics["/tracks"]["type"] == DET_T
     assert topics["/tracks"]["type_description_hash"].startswith("RIHS01_")
