@@ -13,9 +13,9 @@ For each sequence and each transport (compressed JPEG passthrough, raw bgr8):
   strict and pipelined (``--lockstep-ahead 1``), and ``stmot track`` on the same sequence in the same run
   (tracker only and with image decoding), medians of 5 interleaved repeats (``--repeats``); the ratio is the
   cost of ROS transport, and the range of the repeats' own ratios shows the machine's noise.
-The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), the ``online``
-preset (a frame's own tracks; the default preset holds them back 5 frames), reliable QoS and calibration off
-(MOT15 has no ego motion). DDS stays on this machine (own domain, LOCALHOST discovery).
+The node runs in its own process with the shipped Fast DDS profile (config/fastdds_shm.xml), the default
+(online) preset, reliable QoS and calibration off (MOT15 has no ego motion), on its default topics (those of
+the bags). DDS stays on this machine (own domain, LOCALHOST discovery).
 """
 from __future__ import annotations
 
@@ -40,13 +40,12 @@ from test.node.harness import node_process  # noqa: E402
 from test.ros_env import claim_domain, rclpy_context, wait_for_publishers, wait_for_subscriptions  # noqa: E402
 
 NS = 1_000_000_000
-PRESET = "online"  # latency of a frame's own output: the default preset holds each frame back 5 frames
+PRESET = "default"  # online: the latency of a frame's own output
 
 
 def node_args(transport: str) -> list[str]:
     return ["-p", f"preset:={PRESET}", "-p", "reliable:=true", "-p", "calibrate:=false",
-            "-p", f"image_transport:={transport}",
-            "-r", "image:=/camera/image_raw", "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
+            "-p", f"image_transport:={transport}"]
 
 
 def measure_latency(bag: Path, transport: str, log: Path) -> dict[str, float]:

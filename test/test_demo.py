@@ -55,8 +55,8 @@ def test_the_node_on_a_generated_drive_equals_offline_tracking(tmp_path: Path) -
 
 
 def test_demo_on_a_mot15_sequence_equals_offline_tracking(mot15: Path, tmp_path: Path) -> None:
-    """``stmot demo --mot15``: TUD-Campus through the node with the default (near-online) preset, in lockstep
-    ahead by its output lag, gives the rows of ``stmot track``."""
+    """``stmot demo --mot15``: TUD-Campus through the node with the default (online) preset, in lockstep
+    gives the rows of ``stmot track``."""
     import numpy as np
 
     out = tmp_path / "demo"

@@ -15,7 +15,6 @@ at the recorded rate, on TUD-Campus and on a generated drive (calibration from c
 """
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import time
@@ -27,6 +26,7 @@ import numpy as np
 import pytest
 
 from stmot_ros.bags.info import bag_info
+from test.node.harness import node_process
 from test.ros_env import DomainClaim, claim_domain
 
 pytest.importorskip("vision_msgs.msg")
@@ -43,19 +43,8 @@ def stmot(*args: str, cwd: Path, env: dict[str, str] | None = None,
 @contextmanager
 def stmot_node(claim: DomainClaim, log: Path, *ros_args: str) -> Iterator[subprocess.Popen]:
     """``stmot node [--ros-args ...]`` in its own process, stopped with SIGINT (it must exit 0)."""
-    argv = [sys.executable, "-m", "stmot_ros.cli", "node", *(("--ros-args", *ros_args) if ros_args else ())]
-    with open(log, "wb") as out:
-        proc = subprocess.Popen(argv, env=claim.env(), stdout=out, stderr=subprocess.STDOUT)
-    try:
+    with node_process(claim, ros_args, log, command=[sys.executable, "-m", "stmot_ros.cli", "node"]) as proc:
         yield proc
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0, f"stmot node exited with {proc.returncode}:\n{log.read_text()}"
 
 
@@ -138,14 +127,14 @@ def test_lockstep_runs_ahead_of_a_node_that_holds_frames_back(campus: tuple[Path
 
 
 def _replay_fails(bag: Path, claim: DomainClaim, cwd: Path, *args: str) -> str:
-    """``stmot replay BAG --lockstep ARGS`` must fail with exit code 2 and one error line; returns that line."""
+    """``stmot replay BAG --lockstep ARGS`` must fail with exit code 2 and one error line; returns stderr."""
     proc = subprocess.run([sys.executable, "-m", "stmot_ros.cli", "replay", str(bag), "--lockstep", *args],
                           cwd=cwd, env=claim.env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if "error:" in line]
     assert len(errors) == 1, proc.stderr
-    return errors[0]
+    return proc.stderr
 
 
 def _wait_for_log(log: Path, text: str, timeout: float = 30.0) -> str:
@@ -162,6 +151,7 @@ def test_replay_with_no_node_says_nothing_subscribes(campus: tuple[Path, Path], 
     root, _ = campus
     with claim_domain() as claim:
         line = _replay_fails(root / "bags" / "TUD-Campus", claim, tmp_path, "--wait-timeout", "2")
+    assert "stmot replay: waiting for a node publishing /tracks" in line  # after a second, once
     assert "within 2.0 s nothing subscribes to" in line and "nothing publishes the output topic /tracks" in line
     assert "/camera/image_raw/compressed" in line and "/detections" in line and "ROS_DOMAIN_ID" in line
 

@@ -5,7 +5,8 @@
   its ``Requires-Dist`` and package.xml's ``exec_depend`` together cover what the installed code imports.
 * ``colcon build`` (the venv's colcon, ament_python) in a temporary workspace installs the package the ROS way;
   the installed ``lib/stmot_ros/stmot_node`` runs from the install space alone (not from the checkout) and
-  publishes ``/tracks`` for a short generated bag replayed in lockstep by the installed ``stmot``.
+  publishes ``/tracks`` for a short generated bag replayed in lockstep by the installed ``stmot``, with no
+  arguments (the node's default topics are the bag's).
 """
 from __future__ import annotations
 
@@ -15,7 +16,6 @@ import email.parser
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -27,6 +27,7 @@ import pytest
 
 from msg_adapters.common import header_ns
 from stmot_ros.bags.reader import BagReader
+from test.node.harness import stop_process
 from test.ros_env import DomainClaim, claim_domain
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,15 +39,6 @@ PY_DIR = f"python{sys.version_info.major}.{sys.version_info.minor}"
 DIST_OF_IMPORT = {"cv2": "opencv-python-headless", "yaml": "pyyaml"}
 # left out of a copy of the checkout: at the top level only (stmot_ros/bags is a package, bags/ is data)
 TOP_LEVEL_SKIP = {".venv", ".git", "bags", "build", "install", "log", "results", ".pytest_cache", f"{PACKAGE}.egg-info"}
-# the node reads the bag's compressed images and detections; remaps written for today's names (image,
-# camera_info) and for the default names to come (camera/image_raw, camera/camera_info): a remap of a name the
-# node does not use is ignored
-NODE_ARGS = ["-p", "preset:=online", "-p", "reliable:=true", "-p", "calibrate:=false",
-             "-p", "image_transport:=compressed", "-p", "publish_markers:=false", "-p", "prefault_mb:=0",
-             "-r", "image:=/camera/image_raw", "-r", "camera/image_raw:=/camera/image_raw",
-             "-r", "camera_info:=/camera/camera_info", "-r", "camera/camera_info:=/camera/camera_info",
-             "-r", "detections:=/detections", "-r", "odom:=/odom", "-r", "tracks:=/tracks"]
-PLAYED = ["/camera/image_raw/compressed", "/detections"]
 BUILD_TIMEOUT = 300.0  # seconds: upper bounds on a loaded 2-core machine, never waits in themselves
 PLAY_TIMEOUT = 240.0
 
@@ -210,16 +202,6 @@ def installed_env(claim: DomainClaim, ws: Path) -> dict[str, str]:
     return env
 
 
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def test_colcon_build_installs_a_node_that_publishes_tracks(tmp_path: Path) -> None:
     pytest.importorskip("colcon_core", reason="colcon is not installed (colcon-common-extensions, requirements.txt)")
     colcon = VENV_BIN / "colcon"
@@ -271,17 +253,16 @@ def test_colcon_build_installs_a_node_that_publishes_tracks(tmp_path: Path) -> N
         rec = tmp_path / "rec"
         log = tmp_path / "node.log"
         with open(log, "wb") as out:
-            node = subprocess.Popen([str(node_script), "--ros-args", *NODE_ARGS], env=env, cwd=ws,
+            node = subprocess.Popen([str(node_script)], env=env, cwd=ws,  # as ros2 run starts it: no arguments
                                     stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT)
             try:
                 play = subprocess.run(
-                    [str(stmot_script), "replay", str(bag), "--topics", *PLAYED, "--lockstep", "--rate", "0",
-                     "--wait-for-subscribers", "1", "--wait-topics", *PLAYED, "--wait-timeout", "60",
-                     "--record", str(rec), "--record-topics", "/tracks", "-q"],
+                    [str(stmot_script), "replay", str(bag), "--lockstep", "--rate", "0", "--wait-timeout", "60",
+                     "--record", str(rec), "-q"],
                     env=env, cwd=ws, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=PLAY_TIMEOUT)
                 alive = node.poll() is None
             finally:
-                stop(node)
+                stop_process(node)
         node_log = log.read_text(errors="replace")
         assert play.returncode == 0 and alive, (f"replay exited {play.returncode} (node alive: {alive}):\n"
                                                 f"{play.stdout}\n{play.stderr}\nnode log:\n{node_log}")

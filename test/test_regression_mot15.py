@@ -1,6 +1,6 @@
-"""MOT15 regression: the default (near-online) and online presets stay above measured floors.
+"""MOT15 regression: the default (online) and near-online presets stay above measured floors.
 
-Floors are the values measured when the defaults were chosen (README, "Results") minus 1.5 points, so a
+Floors are the values measured when the presets were chosen (docs and README, "Results") minus 1.5 points, so a
 change that costs accuracy fails here; raise them when the tracker gets better.
 """
 from __future__ import annotations
@@ -14,13 +14,14 @@ from stmot_ros.evaluation import evaluate
 from stmot_ros.mot15 import MOTSequence, read_mot_file
 from stmot_ros.runner import track_sequence
 
-# measured 2026-12-13: (preset, sequence) -> MOTA, IDF1, HOTA
+# measured 2026-12-17 (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
+# (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
-    ("default", "TUD-Campus"): (54.3, 65.1, 45.2),
-    ("default", "TUD-Stadtmitte"): (64.9, 77.4, 49.1),
-    ("default", "ADL-Rundle-6"): (42.7, 49.4, 36.2),
-    ("online", "TUD-Campus"): (52.9, 64.0, 43.1),
-    ("online", "TUD-Stadtmitte"): (60.6, 74.4, 46.3),
+    ("default", "TUD-Campus"): (52.9, 64.0, 43.1),
+    ("default", "TUD-Stadtmitte"): (60.6, 74.4, 46.3),
+    ("default", "ADL-Rundle-6"): (38.5, 47.7, 34.3),
+    ("near-online", "TUD-Campus"): (54.3, 65.1, 45.2),
+    ("near-online", "TUD-Stadtmitte"): (64.9, 77.4, 49.1),
 }
 MARGIN = 1.5
 

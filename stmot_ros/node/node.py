@@ -1,10 +1,11 @@
 """``stmot_node``: a thin rclpy node around the core tracker.
 
-Subscribes (all names relative, remappable; the defaults are the topics ``stmot convert`` and ``stmot synth`` write):
-  ``camera/image_raw`` (sensor_msgs/Image) and ``<camera/image_raw>/compressed`` (sensor_msgs/CompressedImage,
-  the resolved image topic + ``/compressed`` as image_transport names it, so one remap moves both): with ``image_transport:=auto`` (default) both, until the first image arrives on one
-  of them, which is kept; ``raw`` or ``compressed`` subscribe to that one only. ``detections``
-  (vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry).
+Subscribes (all names relative, remappable; the defaults are the topics ``stmot convert`` and ``stmot synth``
+write): ``camera/image_raw`` (sensor_msgs/Image) and ``<camera/image_raw>/compressed``
+(sensor_msgs/CompressedImage: the resolved image topic + ``/compressed``, as image_transport names it, so one
+remap moves both). With ``image_transport:=auto`` (default) both, until the first image arrives on one of them,
+which is kept; ``raw`` or ``compressed`` subscribe to that one only. ``detections``
+(vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry).
 Publishes: ``tracks`` (vision_msgs/Detection2DArray, the image's header; ``id`` = track id; world position in
   ``results[0].pose`` when calibrated), ``tracks/markers`` (visualization_msgs/MarkerArray, odom frame),
   ``tracks/image`` (sensor_msgs/Image, only with ``publish_debug_image``) and ``/diagnostics`` at

@@ -36,13 +36,12 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import Reader
 
 from msg_adapters.typestore import ros2_name, ros2_view, typestore, wire_difference
+from stmot_ros.bags.errors import BagError
+from stmot_ros.bags.info import STORAGE_NAMES, locate_bag
 from stmot_ros.replay.errors import ReplayError
 from stmot_ros.replay.msgtypes import has_header, message_class
 from stmot_ros.replay.qos import DEFAULT_DEPTH, playback_qos
 
-FORMATS = "a rosbag2 folder (metadata.yaml with .mcap or .db3 files), a .mcap or .db3 file, or a ROS 1 .bag file"
-_FORMAT_NAMES = {"rosbag2": "a rosbag2 bag", "mcap": "an MCAP file", "sqlite3": "a SQLite 3 file",
-                 "rosbag1": "a ROS 1 bag"}
 _INFINITE = QosTime(9223372036, 854775807)  # rosbag2's spelling of "not set"
 
 
@@ -62,21 +61,12 @@ class PlayedTopic:
 
 def locate(bag: Path) -> tuple[Path, str]:
     """(the path to open, its format: ``rosbag2`` folder, ``mcap`` or ``sqlite3`` file, ``rosbag1`` file) of
-    ``bag``; a file inside a rosbag2 folder stands for the folder. ReplayError naming ``bag`` otherwise."""
-    bag = Path(bag)
-    if not bag.exists():
-        raise ReplayError(f"bag {bag}: not found")
-    if bag.is_dir():
-        if not (bag / "metadata.yaml").is_file():
-            raise ReplayError(f"bag {bag}: not a rosbag2 bag (no metadata.yaml); expected {FORMATS}")
-        return bag, "rosbag2"
-    if bag.suffix == ".bag":
-        return bag, "rosbag1"
-    if (bag.parent / "metadata.yaml").is_file():
-        return bag.parent, "rosbag2"
-    if bag.suffix in (".mcap", ".db3"):
-        return bag, "mcap" if bag.suffix == ".mcap" else "sqlite3"
-    raise ReplayError(f"bag {bag}: not a bag; expected {FORMATS}")
+    ``bag``, as :func:`stmot_ros.bags.info.locate_bag` finds them; ReplayError naming ``bag`` otherwise."""
+    try:
+        loc = locate_bag(bag)
+    except BagError as exc:
+        raise ReplayError(f"bag {exc}") from None
+    return loc.path, loc.format
 
 
 def _ros1_qos(latched: bool, depth: int) -> Qos:
@@ -209,7 +199,7 @@ def open_reader(bag: Path) -> BagSource:
             reader.close()
         except Exception:  # half open: rosbags released what it had opened
             pass
-        raise ReplayError(f"bag {bag}: cannot be read as {_FORMAT_NAMES[fmt]}: {exc}") from exc
+        raise ReplayError(f"bag {bag}: cannot be read as {STORAGE_NAMES[fmt]}: {exc}") from exc
     return reader
 
 

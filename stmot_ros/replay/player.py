@@ -45,7 +45,8 @@ topics), for the subscriptions that matter, never a fixed time:
 
 * the *consumers* of the playback, the nodes that publish the lockstep output or a recorded topic, are found in
   the graph; the player waits until each played topic that one of them subscribes to has a matched
-  subscription (a node that subscribes to none of the played topics is an error naming both lists);
+  subscription (the lockstep node not subscribing to the frame topic, or no consumer subscribing to any played
+  topic, is an error naming the topics it lacks and those it subscribes to);
 * with ``wait_topics`` (published names), until each of them has ``max(1, wait_for_subscribers)``;
 * otherwise, with ``wait_for_subscribers=N``, until each played topic that some node subscribes to has N
   (topics nobody subscribes to, such as ``/ground_truth``, are not waited for).
@@ -388,6 +389,7 @@ class _Player:
         domain = node.context.get_domain_id()
         deadline = time.monotonic() + self.opt.wait_timeout
         notice = WaitNotice(f"a node publishing {lock.output} (is stmot node running on ROS_DOMAIN_ID {domain}?)")
+
         def found(infos: list[Any]) -> bool:  # publishers, each with its node known
             return bool(infos) and all(GraphNode(i.node_namespace, i.node_name).known for i in infos)
 

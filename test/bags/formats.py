@@ -58,3 +58,14 @@ def campus_bags(mot15: Path, root: Path) -> dict[str, Path]:
     ros1 = rewrite_bag(original, root / "ros1" / "TUD-Campus.bag", "ros1")
     return {"mcap": original, "mcap-file": original / "TUD-Campus.mcap", "sqlite3": sqlite,
             "sqlite3-file": sqlite / "TUD-Campus.db3", "ros1": ros1}
+
+
+def bad_bag_files(folder: Path, ros1_bag: Path) -> dict[str, Path]:
+    """Files in ``folder`` that look like bags of the other formats and are not: ``truncated`` (the first half of
+    ``ros1_bag``), ``not_db`` (a text file named ``.db3``) and ``other`` (a file of no bag format)."""
+    files = {"truncated": folder / "truncated.bag", "not_db": folder / "notes.db3", "other": folder / "notes.txt"}
+    data = ros1_bag.read_bytes()
+    files["truncated"].write_bytes(data[: len(data) // 2])
+    files["not_db"].write_text("this is not an SQLite database\n")
+    files["other"].write_text("x")
+    return files

@@ -14,7 +14,7 @@ from stmot_ros.bags import BagError, BagReader, bag_info, read_topic_rows
 from stmot_ros.bags import topics as T
 from stmot_ros.bags.info import locate_bag
 from stmot_ros.cli import main
-from test.bags.formats import campus_bags, rewrite_bag
+from test.bags.formats import bad_bag_files, campus_bags, rewrite_bag
 
 OTHERS = ("mcap-file", "sqlite3", "sqlite3-file", "ros1")
 STORAGE = {"mcap-file": "mcap", "sqlite3": "sqlite3", "sqlite3-file": "sqlite3", "ros1": "rosbag1"}
@@ -114,12 +114,8 @@ def _one_error_line(err: str, command: str, path: Path) -> str:
 
 def test_bad_files_of_the_new_formats(bags: dict[str, Path], tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
-    truncated = tmp_path / "truncated.bag"
-    data = bags["ros1"].read_bytes()
-    truncated.write_bytes(data[: len(data) // 2])
-    not_db = tmp_path / "notes.db3"
-    not_db.write_text("this is not an SQLite database\n")
-    cases = [(truncated, "cannot read a ROS 1 bag"), (not_db, "cannot read a SQLite 3 file")]
+    bad = bad_bag_files(tmp_path, bags["ros1"])
+    cases = [(bad["truncated"], "cannot read a ROS 1 bag"), (bad["not_db"], "cannot read a SQLite 3 file")]
     for path, why in cases:
         with pytest.raises(BagError, match=why):
             bag_info(path)
@@ -130,7 +126,6 @@ def test_bad_files_of_the_new_formats(bags: dict[str, Path], tmp_path: Path,
         assert main(["export", str(path), "--topic", T.GROUND_TRUTH, "-o", str(tmp_path / "x.txt")]) == 2
         assert why in _one_error_line(capsys.readouterr().err, "export", path)
     assert not (tmp_path / "x.txt").exists()
-    other = tmp_path / "notes.txt"
-    other.write_text("x")
+    other = bad["other"]
     assert main(["info", str(other)]) == 2
     assert "not a bag; expected a rosbag2 folder" in _one_error_line(capsys.readouterr().err, "info", other)

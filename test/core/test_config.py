@@ -45,6 +45,17 @@ def test_presets_differ() -> None:
         preset("nope")
 
 
+def test_default_preset_is_online_and_the_lag_is_named() -> None:
+    """A vehicle gets every frame at once out of the box; the fixed-lag output is the near-online preset, which
+    differs from the default only in the lag and the confirmation the lag makes free."""
+    assert preset("default").output_lag == 0 and preset("default") == TrackerConfig()
+    assert preset("online") == preset("default")
+    near = preset("near-online")
+    assert near.output_lag == 5
+    assert near.replace(output_lag=0, min_hits=4, fast_confirm_quantile=0.9) == preset("default")
+    assert all(preset(name).output_lag == 0 for name in ("vehicle", "paper"))
+
+
 def test_load_yaml_forms(tmp_path: Path) -> None:
     plain = tmp_path / "a.yaml"
     plain.write_text("min_hits: 5\n")

@@ -1,6 +1,7 @@
 """Drive a real ``stmot_node`` process over real DDS from the test process (rclpy in its own context)."""
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import time
@@ -30,22 +31,30 @@ def scene_frame(k: int, rng_seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return img, boxes
 
 
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """End ``proc`` as Ctrl-C would (SIGINT), killing it when it is still there after ``timeout`` s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 @contextmanager
-def node_process(claim: DomainClaim, ros_args: Sequence[str], log: Path) -> Iterator[subprocess.Popen]:
-    """Start ``stmot_node`` with ``--ros-args ros_args``; stops it (SIGINT, then kill) on exit."""
-    cmd = [sys.executable, "-m", "stmot_ros.node.node", "--ros-args", *ros_args]
+def node_process(claim: DomainClaim, ros_args: Sequence[str], log: Path,
+                 command: Sequence[str] | None = None) -> Iterator[subprocess.Popen]:
+    """Start the node (``command``, default ``python -m stmot_ros.node.node``) with ``--ros-args ros_args``
+    (nothing when empty), output to ``log``; stops it with :func:`stop_process` on exit."""
+    cmd = [*(command or [sys.executable, "-m", "stmot_ros.node.node"]),
+           *(["--ros-args", *ros_args] if ros_args else [])]
     with open(log, "wb") as out:
         proc = subprocess.Popen(cmd, env=claim.env(), stdout=out, stderr=subprocess.STDOUT)
         try:
             yield proc
         finally:
-            if proc.poll() is None:
-                proc.send_signal(2)
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            stop_process(proc)
 
 
 class Harness:

@@ -17,7 +17,7 @@ from msg_adapters.typestore import typestore
 from stmot_ros.cli import main
 from stmot_ros.replay import ReplayError
 from stmot_ros.replay.bag import open_reader, played_topics
-from test.bags.formats import campus_bags
+from test.bags.formats import bad_bag_files, campus_bags
 from test.replay.helpers import counter_args, node, replay
 from test.ros_env import DomainClaim
 
@@ -183,15 +183,10 @@ def test_a_damaged_ros1_message_names_the_bag_and_topic(tmp_path: Path) -> None:
 
 def test_bad_files_of_the_new_formats(bags: dict[str, Path], tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
-    truncated = tmp_path / "truncated.bag"
-    data = bags["ros1"].read_bytes()
-    truncated.write_bytes(data[: len(data) // 2])
-    not_db = tmp_path / "notes.db3"
-    not_db.write_text("this is not an SQLite database\n")
-    other = tmp_path / "notes.txt"
-    other.write_text("x")
-    cases = [(truncated, "cannot be read as a ROS 1 bag: "), (not_db, "cannot be read as a SQLite 3 file: "),
-             (other, "not a bag; expected a rosbag2 folder"), (tmp_path / "nope.bag", "not found")]
+    bad = bad_bag_files(tmp_path, bags["ros1"])
+    cases = [(bad["truncated"], "cannot be read as a ROS 1 bag: "),
+             (bad["not_db"], "cannot be read as a SQLite 3 file: "),
+             (bad["other"], "not a bag; expected a rosbag2 folder"), (tmp_path / "nope.bag", "not found")]
     for path, why in cases:
         with pytest.raises(ReplayError, match=why):
             open_reader(path)

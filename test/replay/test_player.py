@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
+import time
 import signal
 import statistics
 from pathlib import Path
@@ -55,6 +57,28 @@ def test_rate0_delivers_every_message_in_order_with_identical_bytes(bag30: BagIn
     assert "XMLPARSER" not in player.stderr + "\n".join(player.lines)  # the SHM profile loaded cleanly
 
 
+def test_wait_for_subscribers_skips_topics_nobody_subscribes_to_and_says_what_it_waits_for(
+        bag30: BagInfo, domain: DomainClaim) -> None:
+    """Only the detections have a subscriber (as /ground_truth has none beside a tracker): the player waits for
+    that one, not for the image and /tf_static, and after a second without any it says what it waits for."""
+    env = domain.env()
+    player = replay([str(bag30.path), "--rate", "0", "--wait-for-subscribers", "1", "-q"], env)
+    sub = None
+    try:
+        deadline = time.monotonic() + 30
+        while "waiting for a subscriber of any of" not in player.stderr:
+            assert time.monotonic() < deadline and player.popen.poll() is None, player.stderr
+            time.sleep(0.02)
+        sub = node("counter", counter_args({DETS: DET_T}, {DETS: 30}), env)
+        assert player.finish() == 0, player.stderr
+        assert sub.finish() == 0, sub.stderr
+    finally:
+        if sub is not None:
+            sub.stop()
+    assert len(sub.json_line()[DETS]["sha"]) == 30
+    assert player.stderr.count("waiting for") == 1, player.stderr
+
+
 def test_rate1_keeps_the_recorded_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
     env = domain.env()
     sub = node("counter", counter_args({IMAGE: f"{IMG_T}:best_effort", DETS: DET_T}, {IMAGE: 30, DETS: 30}), env)
@@ -83,7 +107,9 @@ def test_rate_2_halves_the_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
         player = replay([str(bag30.path), "--rate", "2", "--wait-for-subscribers", "1", "--wait-topics", DETS,
                          "--progress"], env)
         assert player.finish() == 0, player.stderr
-        assert "rtf 2.0" in player.stderr  # the progress bar shows the real-time factor
+        # the progress bar shows the real-time factor: about 2 (less when the machine stalls the player)
+        shown = [float(x) for x in re.findall(r"rtf (\d+\.\d+)", player.stderr)]
+        assert shown and 1.0 < shown[-1] < 2.2, player.stderr
         assert sub.finish() == 0, sub.stderr
     finally:
         sub.stop()
