@@ -30,8 +30,11 @@ setup(
         "scipy>=1.11",
         "opencv-python-headless>=4.8",
         "pyyaml>=6",
+        "tabulate>=0.9",
+        "matplotlib>=3.8",
         "tqdm>=4.66",
-        "rosbags>=0.11,<0.12",   # stmot_ros/bags/mcap_storage.py builds on its McapWriter internals
+        "rosbags>=0.11",         # typestore (definitions, RIHS01 hashes), bag readers, the recorder's Writer
+        "mcap>=1.2",             # stmot_ros/bags/writer.py writes the MCAP files with its Writer
         "threadpoolctl>=3.1",    # stmot_ros/runtime.py: both entry points run BLAS single-threaded
         # stmot_ros/evaluation.py (stmot eval). Its metadata also asks for the GUI build of OpenCV (opencv-python),
         # which clashes with the headless one over cv2: scripts/setup.sh installs it with --no-deps.

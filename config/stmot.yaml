@@ -14,7 +14,7 @@ stmot_node:
     sync_slop: 0.0
     # Messages buffered per stream while waiting for a partner.
     sync_queue: 30
-    # class_id written into results[0] of every published track.
+    # class_id written into results[0] of every published track (no NUL characters).
     class_id: pedestrian
     # Place tracks in the world and apply the safe distance when camera_info and odom are available.
     calibrate: true
@@ -40,7 +40,7 @@ stmot_node:
     max_processing_ms: 50.0
     # With output_lag > 0: seconds without a new frame after which the frames held back are published (the stream paused or ended).
     flush_timeout: 0.5
-    # Heap memory (MB) written once at start-up and kept, so that the first large images do not wait for fresh memory pages (1080p frames reached the node up to 180 ms late without it); 0: off (start-up only).
+    # Heap memory (MB) written once at start-up and kept, so that the first large images do not wait for fresh memory pages; 0: off (start-up only).
     prefault_mb: 96
     # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
     # Detections scoring below this are dropped before anything else (detector units).

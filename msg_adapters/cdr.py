@@ -1,10 +1,10 @@
-"""Direct CDR encoders for the messages a bag carries once per frame (the converter's hot path).
+"""Direct CDR encoders of the messages written once per frame: the bag converter's and the node's output path.
 
-rosbags' generic serializer costs ~13 us per Detection2D and copies every image once more; converting at disk
-speed needs less. These encoders write the same bytes as ``typestore().serialize_cdr(...)`` of the message
-that :mod:`msg_adapters.vision` / :mod:`msg_adapters.images` build (``test/msg_adapters/test_cdr.py`` checks
-byte equality, and rclpy and the ``mcap`` decoders read them). Format: CDR little endian, classic (XCDR1)
-alignment relative to the end of the 4-byte encapsulation header, as ROS 2 (rmw_fastrtps) writes it.
+They write the bytes that rosbags' serializer writes for the messages :mod:`msg_adapters.vision` and
+:mod:`msg_adapters.images` build (``test/msg_adapters/test_cdr.py`` checks byte equality, and that rclpy reads
+them), without building the message: a generic serializer walks every field of every Detection2D, and copies an
+image's pixels. Format: CDR little endian, classic (XCDR1) alignment relative to the end of the 4-byte
+encapsulation header, as ROS 2 (rmw_fastrtps) writes it; the layouts are :data:`msg_adapters.layouts.ASSUMED`.
 
 Image encoders return a list of buffers (the message is their concatenation) so that the pixel or file
 bytes are never copied; ``b"".join(parts)`` gives the message.
@@ -131,7 +131,8 @@ def bgr8_image_cdr(stamp_ns: int, frame_id: str, image: np.ndarray) -> list[byte
 
 class Detection2DArrayEncoder:
     """Encodes ``vision_msgs/msg/Detection2DArray`` messages of one ``frame_id`` and ``class_id`` (the layout
-    of :func:`msg_adapters.vision.detection_array`) at ~1-2 us per detection.
+    of :func:`msg_adapters.vision.detection_array`). Both must be UTF-8 without NUL: AdapterError here, before
+    any message is encoded, otherwise.
 
     A Detection2D starts 4-aligned; its float64 padding depends on whether it starts 8-aligned, and the
     alignment of the next one on the length of its ``id``. One ``struct.Struct`` per (start parity, id length)
@@ -150,9 +151,9 @@ class Detection2DArrayEncoder:
 
     def _layout(self, parity: int, id_len: int) -> tuple[struct.Struct, bytes, int, int]:
         """(Struct packing sec, nsec, mid, score, position x y z, the rest of pose and covariance, cx, cy, theta,
-        w, h, id length, id bytes and the
-        padding before the next Detection2D; the constant middle bytes; the parity of the next Detection2D;
-        that padding's length) for a Detection2D starting at an offset = 4 * parity mod 8."""
+        w, h, id length, id bytes and the padding before the next Detection2D; the constant middle bytes; the
+        parity of the next Detection2D; that padding's length) for a Detection2D starting at an offset = 4 *
+        parity mod 8."""
         start = 4 * parity
         w = _Buf(bytes(start), origin=0)
         w.stamp(0, 0)                     # header.stamp
@@ -171,8 +172,8 @@ class Detection2DArrayEncoder:
                scores: np.ndarray | Sequence[float], ids: Sequence[str | int] | None = None, *,
                validate: bool = True, positions: Sequence[Sequence[float] | None] | None = None) -> bytes:
         """The CDR bytes of a Detection2DArray of N tlwh boxes (px), scores and ids (``""`` when None).
-        ``positions`` (one (x, y) in metres or None per box) sets ``results[0].pose.pose.position`` (z = 0), as
-        :func:`~msg_adapters.vision.track_array` does.
+        ``positions`` (one (x, y) in metres or None per box) sets ``results[0].pose.pose.position`` to (x, y, 0)
+        (a track's place on the ground); None and no ``positions`` leave it at the origin.
         ``validate=False`` skips :func:`~msg_adapters.vision.check_rows` for rows already checked (finite,
         positive sizes, matching lengths), such as those ``read_mot_file`` returns; ids may then also be
         UTF-8 ``bytes``."""

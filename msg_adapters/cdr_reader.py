@@ -1,20 +1,20 @@
-"""Direct CDR readers for the node's hot path: what it needs of a message, from the serialized bytes.
+"""Direct CDR readers: what the node needs of a message, read from its serialized bytes.
 
-``vision_msgs/msg/Detection2DArray``, the mirror of :class:`msg_adapters.cdr.Detection2DArrayEncoder`: rclpy turns
-every Detection2D into Python objects (a header, a result with a 36-float covariance, a box; ~0.4 ms for ten
-detections) although the tracker needs four floats and a score of each. :func:`detection_rows_from_cdr` reads
-those from the bytes a ``raw=True`` subscription hands over (or a bag's record), ~20 us for six detections, and
-gives the same :class:`~msg_adapters.vision.DetectionRows` as :func:`~msg_adapters.vision.valid_detection_rows`
-does for the deserialized message (``test/msg_adapters/test_cdr_reader.py`` checks this on random messages).
+The node subscribes to images and detections with ``raw=True`` and reads them here, instead of having rclpy
+build a Python object for every field (a Detection2D's header, results with a 36-float covariance, its box)
+when the tracker needs four floats and a score of each, or copy an image's pixels into a message.
 
-``sensor_msgs/msg/Image`` and ``sensor_msgs/msg/CompressedImage``: :func:`image_from_cdr` and
-:func:`compressed_image_from_cdr` give the fields with ``data`` a view into the bytes (nothing copied; rclpy's
-message copies the pixels twice, ~1.4 ms for a 1920x1080 bgr8 image); :mod:`msg_adapters.images` decodes them as
-it decodes the messages.
+* :func:`detection_rows_from_cdr` - the valid rows of a ``vision_msgs/msg/Detection2DArray`` (the mirror of
+  :class:`msg_adapters.cdr.Detection2DArrayEncoder`).
+* :func:`image_from_cdr`, :func:`compressed_image_from_cdr` - the fields of a ``sensor_msgs/msg/Image`` /
+  ``CompressedImage`` with ``data`` a view into the bytes; :mod:`msg_adapters.images` decodes them as it
+  decodes the messages.
 
-Format: an encapsulation header (``00 01``: CDR little endian, ``00 00``: big endian; XCDR1), then classic
-alignment relative to the end of that header, as rmw_fastrtps and rosbags write it. Nothing here modifies
-``data``; malformed bytes raise AdapterError naming the message type, the field and its byte offset.
+``test/msg_adapters/test_cdr_reader.py`` checks them against the messages rosbags and rclpy deserialize from the
+same bytes. Format: an encapsulation header (``00 01``: CDR little endian, ``00 00``: big endian; XCDR1), then
+classic alignment relative to the end of that header, as rmw_fastrtps and rosbags write it; the layouts are
+:data:`msg_adapters.layouts.ASSUMED`. Nothing here modifies ``data``; malformed bytes raise AdapterError naming
+the message type, the field and its byte offset.
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from msg_adapters.common import NS_PER_S
 from msg_adapters.errors import AdapterError
 from msg_adapters.vision import DetectionRows
 
@@ -100,12 +101,16 @@ def _uint(body: memoryview, pos: int, end: int, st: struct.Struct) -> tuple[int,
 
 
 def _header(body: memoryview, end: int, order: _Order) -> tuple[int, str, int]:
-    """std_msgs/Header at the origin: stamp (ns), frame_id and the offset after it; _Bad names no field."""
+    """std_msgs/Header at the origin: stamp (ns), frame_id and the offset after it; _Bad names no field.
+
+    A frame id holding NUL is rejected: the node writes it into its output, whose encoder cannot take it."""
     if end < 8:
         raise _Bad(0, "truncated")
     sec, nanosec = order.stamp.unpack_from(body, 0)
     frame_id, pos = _string(body, 8, end, order.u32.unpack_from)
-    return sec * 1_000_000_000 + nanosec, frame_id, pos
+    if "\x00" in frame_id:
+        raise _Bad(8, "frame_id contains NUL")
+    return sec * NS_PER_S + nanosec, frame_id, pos
 
 
 class RawImage(NamedTuple):
@@ -185,9 +190,9 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
     """The valid rows of a serialized ``vision_msgs/msg/Detection2DArray`` and how many detections were left out.
 
     Boxes are tlwh pixels (from centre/size); a detection is left out when its box is non-finite or not of
-    positive size, or its score (``results[0]``) is not finite; one without results has score 0 and class ``""``
-    (as :func:`~msg_adapters.vision.valid_detection_rows`). ``data`` is not modified. AdapterError, naming the
-    field and its byte offset, when the bytes are not a complete Detection2DArray.
+    positive size, or its score (``results[0].hypothesis.score``) is not finite; one without results has score 0
+    and class ``""``. ``data`` is not modified. AdapterError, naming the field and its byte offset, when the bytes
+    are not a complete Detection2DArray.
     """
     order, body = _open(data, "Detection2DArray")
     end = len(body)
@@ -245,7 +250,7 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
     except _Bad as e:
         name = field if i < 0 else f"detections[{i}].{field}" if j < 0 else f"detections[{i}].results[{j}].{field}"
         raise AdapterError(f"Detection2DArray: {name} at byte {e.pos + 4} of {end + 4}: {e.problem}") from None
-    stamp_ns = sec * 1_000_000_000 + nanosec
+    stamp_ns = sec * NS_PER_S + nanosec
     rows = DetectionRows(stamp_ns, frame_id, np.array(boxes, dtype=np.float64).reshape(-1, 4),
                          np.array(scores, dtype=np.float64), tuple(class_ids), tuple(ids))
     return rows, n - len(boxes)

@@ -15,7 +15,7 @@ def diagnostic_array(f: MessageFactory, stamp_ns: int, name: str, hardware_id: s
                      values: Mapping[str, object]) -> Any:
     """One DiagnosticStatus (``level`` one of OK/WARN/ERROR/STALE) with ``values`` as key/value strings."""
     kvs = [f.new("diagnostic_msgs/msg/KeyValue", key=str(k), value=_fmt(v)) for k, v in values.items()]
-    status = f.new("diagnostic_msgs/msg/DiagnosticStatus", level=bytes([LEVELS[level]]), name=name,
+    status = f.new("diagnostic_msgs/msg/DiagnosticStatus", level=f.byte(LEVELS[level]), name=name,
                    message=message, hardware_id=hardware_id, values=kvs)
     return f.new(DIAGNOSTIC_ARRAY, header=header(f, stamp_ns, ""), status=[status])
 

@@ -37,6 +37,10 @@ class MessageFactory(Protocol):
         """The value to assign to a ``float64[]`` or ``float64[N]`` field."""
         ...
 
+    def byte(self, value: int) -> Any:
+        """The value to assign to a ``byte`` field holding ``value`` (0..255)."""
+        ...
+
 
 def _split(typename: str) -> tuple[str, str]:
     parts = typename.split("/")
@@ -72,6 +76,10 @@ class RosbagsFactory:
     def float64_array(self, values: Sequence[float] | np.ndarray) -> np.ndarray:
         return np.array(values, dtype=np.float64).reshape(-1)
 
+    def byte(self, value: int) -> int:
+        """An int, as rosbags' serializer takes a ``byte``."""
+        return int(value)
+
 
 class RclpyFactory:
     """Builds rclpy message objects; message classes are imported (and kept per factory) on first use."""
@@ -106,3 +114,7 @@ class RclpyFactory:
 
     def float64_array(self, values: Sequence[float] | np.ndarray) -> list[float]:
         return [float(v) for v in np.asarray(values, dtype=np.float64).reshape(-1)]
+
+    def byte(self, value: int) -> bytes:
+        """A one-byte ``bytes``, as rclpy's setter of a ``byte`` field takes it."""
+        return bytes([value])

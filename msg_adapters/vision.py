@@ -130,36 +130,3 @@ def detection_array_rows(msg: Any) -> DetectionRows:
         raise AdapterError(f"detections[{i}]: bbox centre/size give tlwh {boxes[i].tolist()}: "
                            "needs finite values and positive size")
     return DetectionRows(header_ns(msg), str(msg.header.frame_id), boxes, scores, tuple(class_ids), tuple(ids))
-
-
-def valid_detection_rows(msg: Any) -> tuple[DetectionRows, int]:
-    """Like :func:`detection_array_rows`, but detections with non-finite or non-positive boxes (or a
-    non-finite score) are left out instead of failing; returns the rows and how many were left out."""
-    dets = list(msg.detections)
-    keep: list[tuple[tuple[float, float, float, float], float, str, str]] = []
-    for d in dets:
-        b = d.bbox
-        w, h = float(b.size_x), float(b.size_y)
-        box = (float(b.center.position.x) - w / 2.0, float(b.center.position.y) - h / 2.0, w, h)
-        results = list(d.results)
-        score = float(results[0].hypothesis.score) if results else 0.0
-        if not (all(math.isfinite(v) for v in box) and w > 0 and h > 0 and math.isfinite(score)):
-            continue
-        keep.append((box, score, str(results[0].hypothesis.class_id) if results else "", str(d.id)))
-    boxes = np.array([k[0] for k in keep], dtype=np.float64).reshape(-1, 4)
-    rows = DetectionRows(header_ns(msg), str(msg.header.frame_id), boxes,
-                         np.array([k[1] for k in keep], dtype=np.float64), tuple(k[2] for k in keep),
-                         tuple(k[3] for k in keep))
-    return rows, len(dets) - len(keep)
-
-
-def track_array(f: MessageFactory, stamp_ns: int, frame_id: str, boxes_tlwh: np.ndarray, scores: Sequence[float],
-                ids: Sequence[int], class_id: str, positions: Sequence[Sequence[float] | None]) -> Any:
-    """A Detection2DArray of tracks: :func:`detection_array` with ``id`` = track id and, where a world position
-    (x, y) metres is known, ``results[0].pose.pose.position`` set to it (z = 0, the ground)."""
-    msg = detection_array(f, stamp_ns, frame_id, boxes_tlwh, scores, ids, class_id)
-    for det, pos in zip(msg.detections, positions):
-        if pos is not None:
-            point = det.results[0].pose.pose.position
-            point.x, point.y = float(pos[0]), float(pos[1])
-    return msg

@@ -1,28 +1,96 @@
 """``stmot``: one command line with subcommands (a thin layer over the library functions).
 
-    stmot track PATH... -o OUT_DIR [--config YAML] [--preset default|near-online|vehicle|paper]
+    stmot track PATH... -o OUT_DIR [--preset default|near-online|vehicle|paper] [--config YAML] [--set k=v]
     stmot eval --gt PATH... --results OUT_DIR [--json FILE]
-    stmot bench [PATH...] [--json FILE]
-    stmot demo                       # the README's main command (tracks and scores the shared TUD-Campus)
+    stmot bench [PATH...] [--json FILE] [--repeats N]
+    stmot demo [--mot15 SEQ] [-o DIR]                 # a generated drive through the node over DDS, scored
     stmot convert PATH... -o BAGS_DIR [--raw] [...]   # MOTChallenge -> rosbag2 (MCAP) bags
-    stmot export BAG --topic /tracks -o FILE.txt      # Detection2DArray topic -> MOTChallenge rows
+    stmot export BAG [--topic /tracks] -o FILE.txt    # Detection2DArray topic -> MOTChallenge rows
     stmot info BAG                                    # what ros2 bag info prints
     stmot replay BAG [--rate R] [--lockstep] [--record OUT --record-topics T...]   # ros2 bag play/record
     stmot node --ros-args ...                         # the tracking node (stmot_node)
     stmot synth -o bags/NAME [--preset clean] [--seed N] [--duration S] [...]   # synthetic driving bag
+
+Options whose default belongs to a library dataclass (:func:`_option`) take it from there; result tables are
+printed with tabulate (:func:`_print_table`).
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from stmot_ros.errors import StmotError
 
 BAG_HELP = "rosbag2 folder (metadata.yaml + .mcap/.db3), a .mcap or .db3 file, or a ROS 1 .bag file"
+
+
+def _library_default(spec: str) -> Any:
+    """The value ``spec`` names: ``"module:NAME"``, ``"module:Class.field"`` (the default of a dataclass field)
+    or ``"module:Class.f1,f2"`` (a tuple of them)."""
+    module, _, path = spec.partition(":")
+    holder, _, names = path.rpartition(".")
+    obj = importlib.import_module(module)
+    if holder:
+        obj = getattr(obj, holder)
+    values = tuple(getattr(obj, name) for name in names.split(","))
+    return values[0] if len(values) == 1 else values
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, tuple):
+        return "x".join(_shown(v) for v in value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that shows the library default of the options made by :func:`_option`, importing the module that
+    holds it only when help is printed (so that no command pays for the imports of the others)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        spec = getattr(action, "library_default", None)
+        if spec is None or action.help is None:
+            return action.help
+        default = "default " + _shown(_library_default(spec)).replace("%", "%%")
+        text = action.help
+        return f"{text[:-1]}, {default})" if text.endswith(")") else f"{text} ({default})"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose help is formatted by :class:`_HelpFormatter` unless told otherwise."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+def _option(p: argparse.ArgumentParser, *flags: str, default_of: str, **kwargs: Any) -> argparse.Action:
+    """An option whose default lives in the library (``default_of``, see :func:`_library_default`), not here:
+    the parser's default is None, the command passes on only the options given (:func:`_given`), and the
+    help shows the library's value."""
+    action = p.add_argument(*flags, default=None, **kwargs)
+    action.library_default = default_of  # type: ignore[attr-defined]
+    return action
+
+
+def _given(args: argparse.Namespace, **fields: str) -> dict[str, Any]:
+    """``{field: args.<dest>}`` for each ``field=dest`` whose option was given (not None)."""
+    return {name: getattr(args, dest) for name, dest in fields.items() if getattr(args, dest) is not None}
+
+
+def _print_table(headers: Sequence[str], rows: Iterable[Sequence[object]],
+                 floatfmt: str | Sequence[str] = ".1f") -> None:
+    """Print an aligned text table (tabulate's ``simple`` format); columns of strings are never read as numbers."""
+    from tabulate import tabulate
+
+    rows = [list(r) for r in rows]
+    text = [i for i in range(len(headers)) if rows and all(isinstance(r[i], str) for r in rows)]
+    print(tabulate(rows, headers=list(headers), floatfmt=floatfmt, disable_numparse=text or False), flush=True)
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
@@ -81,15 +149,13 @@ def cmd_track(args: argparse.Namespace) -> int:
     cfg = _config(args)
     summary = []
     for path in find_sequences(args.paths):
-        seq = MOTSequence.open(path, default_frame_rate=args.frame_rate)
+        seq = MOTSequence.open(path, **_given(args, default_frame_rate="frame_rate"))
         with tqdm(total=len(seq.frames()), desc=seq.info.name, unit="frame", disable=args.quiet,
                   leave=False) as bar:
             run = track_sequence(seq, cfg, on_frame=lambda _f: bar.update())
         out = save_run(run, args.output)
-        summary.append((run.name, run.frames, len(run.rows), run.fps, out))
-    print(f"{'sequence':<20} {'frames':>7} {'boxes':>7} {'tracker fps':>12}  output")
-    for name, frames, boxes, fps, out in summary:
-        print(f"{name:<20} {frames:>7} {boxes:>7} {fps:>12.1f}  {out}")
+        summary.append((run.name, run.frames, len(run.rows), run.fps, str(out)))
+    _print_table(["sequence", "frames", "boxes", "tracker fps", "output"], summary)
     return 0
 
 
@@ -102,47 +168,47 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from stmot_ros.core.tracker import STAGES
     from stmot_ros.mot15 import MOTSequence, find_sequences
     from stmot_ros.runner import bench_sequence
     cfg = _config(args)
     paths = args.paths or [default_mot15()]
     results = {}
+    rows = []
     for path in find_sequences(paths):
         seq = MOTSequence.open(path)
         res = bench_sequence(seq, cfg, repeats=args.repeats)
         results[seq.info.name] = res.to_json()
-        stages = "  ".join(f"{k} {v:.2f}" for k, v in res.stages_ms.items())
-        print(f"{seq.info.name:<16} {seq.info.width}x{seq.info.height}  fps(all features) {res.fps:7.1f}  "
-              f"fps(config) {res.fps_config:7.1f}  fps(no features) {res.fps_no_features:7.1f}  "
-              f"ms/frame (all features): {stages}", flush=True)
+        rows.append([seq.info.name, f"{seq.info.width}x{seq.info.height}", res.fps, res.fps_config,
+                     res.fps_no_features, *(res.stages_ms[s] for s in STAGES)])
+    _print_table(["sequence", "size", "fps all features", "fps config", "fps no features",
+                  *(f"{s} ms" for s in STAGES)], rows, floatfmt=[".1f"] * 5 + [".2f"] * len(STAGES))
     _write_json(args.json, results)
     return 0
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from stmot_ros.demo import DemoOptions, run_demo
-    run_demo(DemoOptions(out=args.output, duration=args.duration, size=args.size, seed=args.seed,
-                         video=not args.no_video, mot15=args.mot15))
+    run_demo(DemoOptions(video=not args.no_video, mot15=args.mot15,
+                         **_given(args, out="output", duration="duration", size="size", seed="seed")))
     return 0
 
 
 def _convert_options(args: argparse.Namespace):
     from stmot_ros.bags import ConvertOptions, parse_start_time
-    from stmot_ros.bags.conversion import DEFAULT_START_NS
+    start = {} if args.start_time is None else {"start_ns": parse_start_time(args.start_time)}
     return ConvertOptions(
-        raw=args.raw, camera_file=args.camera, hfov_deg=args.hfov, class_id=args.class_id, odom_csv=args.odom,
-        mount_height=args.mount_height, pitch_deg=args.pitch,
-        start_ns=parse_start_time(args.start_time) if args.start_time is not None else DEFAULT_START_NS,
-        skip_bad_frames=args.skip_bad_frames, overwrite=args.overwrite, verify_images=args.verify_images,
-        fsync=args.fsync, default_frame_rate=args.frame_rate)
+        raw=args.raw, camera_file=args.camera, odom_csv=args.odom, skip_bad_frames=args.skip_bad_frames,
+        overwrite=args.overwrite, verify_images=args.verify_images, fsync=args.fsync, **start,
+        **_given(args, hfov_deg="hfov", class_id="class_id", mount_height="mount_height", pitch_deg="pitch",
+                 default_frame_rate="frame_rate"))
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    import signal
-
     from tqdm import tqdm
 
     from stmot_ros.bags import convert
+    from stmot_ros.runtime import sigterm_raises_interrupt
     options = _convert_options(args)
     if args.bench:
         return _bench_convert(args, options)
@@ -161,21 +227,16 @@ def cmd_convert(args: argparse.Namespace) -> int:
     def on_warning(text: str) -> None:
         tqdm.write(f"stmot convert: warning: {text}", file=sys.stderr)
 
-    def on_term(_signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt  # so that the bag being written is removed, as on Ctrl-C
-
-    previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        results = convert(args.paths, args.output, options, on_start=on_start, on_frame=on_frame,
-                          on_warning=on_warning)
+        with sigterm_raises_interrupt():  # the bag being written is removed, as on Ctrl-C
+            results = convert(args.paths, args.output, options, on_start=on_start, on_frame=on_frame,
+                              on_warning=on_warning)
     finally:
-        signal.signal(signal.SIGTERM, previous)
         for bar in bars:
             bar.close()
-    print(f"{'sequence':<20} {'frames':>7} {'skipped':>7} {'messages':>8} {'MB':>8} {'s':>7} {'MB/s':>8}  bag")
-    for r in results:
-        print(f"{r.sequence:<20} {r.frames:>7} {len(r.skipped):>7} {r.messages:>8} {r.mb:>8.1f} {r.seconds:>7.2f} "
-              f"{r.mb_per_s:>8.1f}  {r.bag}")
+    _print_table(["sequence", "frames", "skipped", "messages", "MB", "s", "MB/s", "bag"],
+                 [(r.sequence, r.frames, len(r.skipped), r.messages, r.mb, r.seconds, r.mb_per_s, str(r.bag))
+                  for r in results], floatfmt=["", "", "", "", ".1f", ".2f", ".1f", ""])
     skipped = sum(len(r.skipped) for r in results)
     if skipped:
         print(f"stmot convert: {skipped} frame(s) skipped (--skip-bad-frames)", file=sys.stderr)
@@ -186,14 +247,16 @@ def _bench_convert(args: argparse.Namespace, options) -> int:
     from stmot_ros.bags.bench import bench_convert
     from stmot_ros.mot15 import find_sequences
     results = {}
-    print(f"{'sequence':<16} {'size':>9} {'mode':<8} {'frames/s':>9} {'MB/s':>8} {'ms':>8}  vs copy", flush=True)
+    rows = []
     for path in find_sequences(args.paths):
         b = bench_convert(path, rounds=args.rounds, workdir=args.output, options=options)
         results[b.sequence] = b.to_json()
         for mode in ("copy", "default", "raw"):
             m = getattr(b, mode)
-            print(f"{b.sequence:<16} {b.width:>4}x{b.height:<4} {mode:<8} {m.fps:>9.0f} {m.mb_per_s:>8.0f} "
-                  f"{m.seconds * 1e3:>8.1f}  {b.copy.seconds / m.seconds:.2f}", flush=True)
+            rows.append((b.sequence, f"{b.width}x{b.height}", mode, m.fps, m.mb_per_s, m.seconds * 1e3,
+                         b.copy.seconds / m.seconds))
+    _print_table(["sequence", "size", "mode", "frames/s", "MB/s", "ms", "vs copy"], rows,
+                 floatfmt=["", "", "", ".0f", ".0f", ".1f", ".2f"])
     _write_json(args.json, results)
     return 0
 
@@ -226,15 +289,12 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
-    import signal
-
     from tqdm import tqdm
 
+    from stmot_ros.runtime import sigterm_raises_interrupt
     from stmot_ros.synth import generate, preset
     changes = _parse_sets(args.set)
-    for key in ("seed", "duration", "fps"):
-        if getattr(args, key) is not None:
-            changes[key] = getattr(args, key)
+    changes.update(_given(args, seed="seed", duration="duration", fps="fps"))
     if args.size is not None:
         changes["width"], changes["height"] = args.size
     if args.no_images:
@@ -247,31 +307,28 @@ def cmd_synth(args: argparse.Namespace) -> int:
     options = preset(args.preset, name=changes.pop("name", name), **changes)
     bar = tqdm(total=options.frames, desc=name, unit="frame", disable=args.quiet, leave=False)
 
-    def on_term(_signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt  # so that the outputs being written are removed, as on Ctrl-C
-
-    previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        res = generate(options, args.output, overwrite=args.overwrite, on_frame=lambda _k: bar.update())
+        with sigterm_raises_interrupt():  # the outputs being written are removed, as on Ctrl-C
+            res = generate(options, args.output, overwrite=args.overwrite, on_frame=lambda _k: bar.update())
     finally:
-        signal.signal(signal.SIGTERM, previous)
         bar.close()
-    print(f"{'frames':>7} {'messages':>8} {'gt rows':>8} {'det rows':>8} {'s':>7} {'frames/s':>9}  outputs")
-    print(f"{res.frames:>7} {sum(res.topics.values()):>8} {res.gt_rows:>8} {res.det_rows:>8} {res.seconds:>7.2f} "
-          f"{res.fps:>9.1f}  {res.bag}  {res.mot_dir}")
+    _print_table(["frames", "messages", "gt rows", "det rows", "s", "frames/s", "outputs"],
+                 [(res.frames, sum(res.topics.values()), res.gt_rows, res.det_rows, res.seconds, res.fps,
+                   f"{res.bag}  {res.mot_dir}")], floatfmt=["", "", "", "", ".2f", ".1f", ""])
     for note in res.notes:
         print(f"stmot synth: note: {note}", file=sys.stderr)
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stmot", description="Online spatiotemporal multi-object tracker")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="stmot", description="Online spatiotemporal multi-object tracker")
+    sub = parser.add_subparsers(dest="command", required=True)  # subcommand parsers are _Parsers too
 
     p = sub.add_parser("track", help="track MOTChallenge sequences, write MOTChallenge results")
     p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder for <sequence>.txt")
-    p.add_argument("--frame-rate", type=float, default=30.0, help="frame rate when seqinfo.ini is missing")
+    _option(p, "--frame-rate", type=float, default_of="stmot_ros.mot15:DEFAULT_FRAME_RATE",
+            help="frame rate (Hz) when seqinfo.ini is missing")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_config_args(p)
     p.set_defaults(func=cmd_track)
@@ -289,12 +346,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="the whole pipeline on a generated driving scene (README's main command)")
+    p = sub.add_parser("demo", help="the whole pipeline on a generated driving scene, through the node over DDS")
     p.add_argument("--mot15", type=Path, help="a MOT15 sequence folder instead of the synthetic scene")
-    p.add_argument("-o", "--output", type=Path, default=Path("bags/demo"), help="output folder")
-    p.add_argument("--duration", type=float, default=20.0, help="seconds of driving (synthetic scene)")
-    p.add_argument("--size", type=_size, default=(1280, 720), help="image size WIDTHxHEIGHT (synthetic scene)")
-    p.add_argument("--seed", type=int, default=0, help="scene seed")
+    demo = "stmot_ros.demo:DemoOptions."
+    _option(p, "-o", "--output", type=Path, default_of=demo + "out", help="output folder")
+    _option(p, "--duration", type=float, default_of=demo + "duration", help="seconds of driving (synthetic scene)")
+    _option(p, "--size", type=_size, default_of=demo + "size", help="image size WIDTHxHEIGHT (synthetic scene)")
+    _option(p, "--seed", type=int, default_of=demo + "seed", help="scene seed")
     p.add_argument("--no-video", action="store_true", help="skip demo.mp4")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("convert", help="MOTChallenge sequences -> rosbag2 bags (MCAP, vision_msgs)")
@@ -303,19 +361,22 @@ def build_parser() -> argparse.ArgumentParser:
                    "where the benchmark writes, default the system temp folder)")
     p.add_argument("--raw", action="store_true", help="/camera/image_raw bgr8 instead of the passed-through JPEG")
     p.add_argument("--camera", type=Path, help="camera_calibration YAML (default: ideal camera from --hfov)")
-    p.add_argument("--hfov", type=float, default=60.0, help="assumed horizontal field of view without --camera "
-                   "(deg, default 60)")
-    p.add_argument("--class-id", default="pedestrian", help="hypothesis class_id (default pedestrian)")
+    convert = "stmot_ros.bags.conversion:ConvertOptions."
+    _option(p, "--hfov", type=float, default_of=convert + "hfov_deg",
+            help="assumed horizontal field of view without --camera (deg)")
+    _option(p, "--class-id", default_of=convert + "class_id", help="hypothesis class_id")
     p.add_argument("--odom", type=Path, help="CSV t,x,y,yaw (s since frame 1, m, rad); default stationary")
-    p.add_argument("--mount-height", type=float, default=1.5, help="camera height above base_link (m, default 1.5)")
-    p.add_argument("--pitch", type=float, default=0.0, help="camera pitch, positive looking down (deg, default 0)")
+    _option(p, "--mount-height", type=float, default_of=convert + "mount_height",
+            help="camera height above base_link (m)")
+    _option(p, "--pitch", type=float, default_of=convert + "pitch_deg", help="camera pitch, positive looking down (deg)")
     p.add_argument("--start-time", help="stamp of frame 1: seconds since the epoch or ISO 8601 "
                    "(default 2015-01-01T00:00:00Z)")
     p.add_argument("--skip-bad-frames", action="store_true", help="warn and skip bad frames instead of failing")
     p.add_argument("--overwrite", action="store_true", help="replace existing output bags")
     p.add_argument("--verify-images", action="store_true", help="fully decode every image (slower)")
     p.add_argument("--fsync", action="store_true", help="flush each bag to disk before moving it into place")
-    p.add_argument("--frame-rate", type=float, default=30.0, help="frame rate when seqinfo.ini is missing")
+    _option(p, "--frame-rate", type=float, default_of=convert + "default_frame_rate",
+            help="frame rate (Hz) when seqinfo.ini is missing")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--bench", action="store_true", help="measure conversion speed beside a plain copy instead")
     p.add_argument("--rounds", type=int, default=5, help="with --bench: timed rounds (medians reported)")
@@ -342,10 +403,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bag folder to write (its name is the sequence name; NAME_mot/ is written beside it)")
     p.add_argument("--preset", default="default", help="default (about 20 s, realistic noise), clean (no noise), "
                    "curvy (sharper curves)")
-    p.add_argument("--seed", type=int, help="scene layout and noise seed (default 0)")
-    p.add_argument("--duration", type=float, help="seconds (default 20)")
-    p.add_argument("--fps", type=float, help="camera frame rate in Hz (default 20)")
-    p.add_argument("--size", type=_size, help="image size WIDTHxHEIGHT (default 1280x720)")
+    synth = "stmot_ros.synth.options:SynthOptions."
+    _option(p, "--seed", type=int, default_of=synth + "seed", help="scene layout and noise seed")
+    _option(p, "--duration", type=float, default_of=synth + "duration", help="seconds")
+    _option(p, "--fps", type=float, default_of=synth + "fps", help="camera frame rate in Hz")
+    _option(p, "--size", type=_size, default_of=synth + "width,height", help="image size WIDTHxHEIGHT")
     p.add_argument("--no-images", action="store_true", help="no rendering: no image topic, no img1/ (fast)")
     p.add_argument("--raw", action="store_true", help="/camera/image_raw bgr8 instead of JPEG CompressedImage")
     p.add_argument("--mot-images", dest="mot_images", action="store_true", default=None,

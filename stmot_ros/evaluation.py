@@ -67,19 +67,17 @@ class EvaluationReport:
                 "combined": dict(self.combined)}
 
     def table(self) -> str:
-        """Aligned text table: one row per sequence plus COMBINED, columns :data:`METRICS` (percent 1 decimal)."""
-        rows = [(name, m) for name, m in self.sequences.items()] + [("COMBINED", self.combined)]
-        cells = [[name] + [f"{m[k]:.1f}" if k in PERCENT_METRICS else str(int(m[k])) for k in METRICS]
-                 for name, m in rows]
-        header = ["Sequence", *METRICS]
-        widths = [max(len(r[i]) for r in cells + [header]) for i in range(len(header))]
+        """Aligned text table (tabulate's ``simple`` format): one row per sequence, then a rule and COMBINED;
+        columns ``Sequence`` and :data:`METRICS` (percentages with 1 decimal, counts as integers)."""
+        from tabulate import SEPARATING_LINE, tabulate
 
-        def fmt(r: list[str]) -> str:
-            return "  ".join([r[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(r[1:], widths[1:])])
+        def cells(name: str, m: dict[str, float | int]) -> list[str]:
+            return [name] + [f"{m[k]:.1f}" if k in PERCENT_METRICS else str(int(m[k])) for k in METRICS]
 
-        lines = [fmt(header), "-" * len(fmt(header))]
-        lines += [fmt(c) for c in cells[:-1]] + ["-" * len(fmt(header)), fmt(cells[-1])]
-        return "\n".join(lines)
+        rows: list[Any] = [cells(name, m) for name, m in self.sequences.items()]
+        rows += [SEPARATING_LINE, cells("COMBINED", self.combined)]
+        return tabulate(rows, headers=["Sequence", *METRICS], disable_numparse=True,
+                        colalign=["left"] + ["right"] * len(METRICS))
 
 
 def _as_rows(arr: np.ndarray, min_cols: int, what: str, name: str) -> np.ndarray:

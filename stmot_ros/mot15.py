@@ -29,6 +29,7 @@ MotKind = Literal["det", "gt", "results"]
 _MIN_COLUMNS = {"det": 7, "gt": 6, "results": 7}
 _SEQINFO_KEYS = ("name", "imDir", "frameRate", "seqLength", "imWidth", "imHeight", "imExt")
 _IMAGE_EXTS = (".jpg", ".jpeg", ".png", ".bmp")
+DEFAULT_FRAME_RATE = 30.0  # Hz, of a sequence folder without seqinfo.ini
 
 
 @dataclass(frozen=True)
@@ -268,7 +269,7 @@ class MOTSequence:
         self._info, self._det, self._gt = info, detections, ground_truth
 
     @classmethod
-    def open(cls, path: Path | str, default_frame_rate: float = 30.0) -> MOTSequence:
+    def open(cls, path: Path | str, default_frame_rate: float = DEFAULT_FRAME_RATE) -> MOTSequence:
         """Read ``seqinfo.ini`` (or infer size from the first image of ``img1/``, length from the image
         count and ``default_frame_rate`` in Hz when it is missing), ``det/det.txt`` and ``gt/gt.txt``."""
         seq = Path(path)

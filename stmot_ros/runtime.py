@@ -1,13 +1,18 @@
-"""Process-wide settings the entry points (``stmot``, ``stmot_node``) apply once at start; never at import."""
+"""Process-wide settings the entry points (``stmot``, ``stmot_node``) apply once at start; never at import.
+
+The figures behind each setting are in docs/performance.md.
+"""
 from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
 
 
 def single_threaded_blas() -> None:
     """Run BLAS on one thread.
 
     The tracker's matrices are tiny (8x8 Kalman states, a 72-dimensional ILDA problem), so BLAS threads only
-    compete with the executor and the other process for the 2 cores. Measured in stmot_node: per-frame processing
-    p99 24 ms with OpenBLAS' 2 threads against 6 ms with 1.
+    compete with the executor and the other process for the cores, and their wake-ups show as latency spikes.
     """
     from threadpoolctl import threadpool_limits
 
@@ -26,9 +31,9 @@ def reuse_large_buffers() -> bool:
     """Serve large allocations (decoded images, image messages) from the heap instead of fresh ``mmap`` pages.
 
     glibc maps every allocation above 128 KB afresh until a large free raises its threshold, so a process that
-    decodes a 6 MB 1080p frame per step pays ~1500 page faults per frame. Fixing the mmap threshold at 64 MB
-    (and trimming only beyond 128 MB) keeps those buffers in the heap: ``stmot track`` on ADL-Rundle-6 went
-    from 75 to 124 frames/s with decoding. Returns False where it does not apply (not glibc).
+    decodes a 6 MB 1080p frame per step pays about 1500 page faults per frame. Fixing the mmap threshold at
+    64 MB (and trimming only beyond 128 MB) keeps those buffers in the heap, where the next frame reuses them.
+    Returns False where it does not apply (not glibc).
     """
     import ctypes
     import ctypes.util
@@ -47,11 +52,11 @@ def reuse_large_buffers() -> bool:
 def prefault_heap(nbytes: int) -> float:
     """Write ``nbytes`` of heap memory once and free it again, so that the first frames find it ready.
 
-    Where memory is handed to the process lazily (this project's virtual machines back guest pages on first touch,
-    about 11 us per 4 KB page: 96 MB took 260-290 ms), the first 6 MB 1080p frames each paid 20-30 ms for fresh
-    pages in a publisher's copy and again in the node, until the buffers came round again: the first frames
-    reached the node 70-180 ms late (``benchmarks/node_latency.py``). After :func:`reuse_large_buffers` the freed
-    chunks stay in the heap (below its trim threshold), and later allocations are served from them.
+    Where memory is handed to the process lazily (a virtual machine that backs guest pages on first touch), the
+    first large frames pay for fresh pages in a publisher's copy and again in the node, until the buffers come
+    round again, and reach the node late. Touching the heap once at start-up moves that cost out of the stream:
+    after :func:`reuse_large_buffers` the freed chunks stay in the heap (below its trim threshold), and later
+    allocations are served from them.
 
     ``nbytes`` is rounded up to whole chunks of :data:`PREFAULT_CHUNK_BYTES` and must not exceed
     :data:`PREFAULT_MAX_BYTES`. Returns the seconds taken; call it once at start-up, after
@@ -67,3 +72,23 @@ def prefault_heap(nbytes: int) -> float:
     chunks = [np.ones(PREFAULT_CHUNK_BYTES, np.uint8) for _ in range(-(-nbytes // PREFAULT_CHUNK_BYTES))]
     del chunks
     return time.perf_counter() - t0
+
+
+@contextlib.contextmanager
+def sigterm_raises_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`KeyboardInterrupt` as Ctrl-C does.
+
+    Commands that write outputs under temporary names clean them up on ``KeyboardInterrupt``; with this, ``kill``
+    (or a supervisor stopping the process) leaves nothing half-written either. The previous handler is
+    restored when the block ends. Call it from the main thread (where Python runs signal handlers).
+    """
+    import signal
+
+    def on_term(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

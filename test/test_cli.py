@@ -84,3 +84,33 @@ def test_tracking_keeps_existing_results_when_it_fails(tmp_path: Path) -> None:
     (seq / "img1" / "000002.jpg").write_bytes(b"not a jpeg")
     assert main(["track", str(seq), "-o", str(out), "-q"]) == 2
     assert (out / "Tiny.txt").read_text() == "precious\n"
+
+
+def test_option_defaults_come_from_the_library_dataclasses(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """With no options, demo and convert build their dataclasses' defaults (the parser holds none of its own),
+    and the help shows those defaults."""
+    import stmot_ros.demo
+    from stmot_ros.bags import ConvertOptions
+    from stmot_ros.cli import _convert_options, build_parser
+    from stmot_ros.demo import DemoOptions
+
+    seen: list[DemoOptions] = []
+    monkeypatch.setattr(stmot_ros.demo, "run_demo", lambda opts: seen.append(opts) or {})
+    assert main(["demo"]) == 0 and seen == [DemoOptions()]
+    assert main(["demo", "--duration", "3", "--size", "64x48", "--no-video"]) == 0
+    assert seen[1] == DemoOptions(duration=3.0, size=(64, 48), video=False)
+    assert _convert_options(build_parser().parse_args(["convert", "x"])) == ConvertOptions()
+    assert _convert_options(build_parser().parse_args(["convert", "x", "--hfov", "90"])).hfov_deg == 90.0
+    with pytest.raises(SystemExit):
+        main(["demo", "-h"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"default {DemoOptions.duration:g}" in text and "default 1280x720" in text
+
+
+def test_tables_keep_text_columns_as_text(capsys) -> None:
+    from stmot_ros.cli import _print_table
+
+    _print_table(["sequence", "frames", "fps"], [("05", 7, 12.345), ("TUD-Campus", 71, 100.0)])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["sequence", "frames", "fps"]
+    assert lines[2].split() == ["05", "7", "12.3"] and lines[3].split() == ["TUD-Campus", "71", "100.0"]

@@ -52,6 +52,46 @@ def test_the_node_on_a_generated_drive_equals_offline_tracking(tmp_path: Path) -
     offline = np.loadtxt(tmp_path / "offline" / "synth.txt", delimiter=",", ndmin=2)
     assert len(node) > 100 and node.shape == offline.shape, (node.shape, offline.shape)
     np.testing.assert_allclose(node, offline, atol=0.011)
+    _nearest_track_is_the_nearest_object(out)
+
+
+def _nearest_track_is_the_nearest_object(out: Path) -> None:
+    """The plot's nearest-track distance (track world positions minus the /odom pose) follows the true distance
+    of the nearest object within the safe distance (scene.json), frame by frame."""
+    import numpy as np
+
+    from stmot_ros.demo import read_trace
+    trace = read_trace(out / "recorded", out / "input", {})
+    assert len(trace.latency_ms) == 0 and len(trace.nearest_frames) > 60
+    scene = json.loads((out / "input_mot" / "scene.json").read_text())
+
+    def distance(fr: dict, i: int) -> float:  # a car's box foot lies on its footprint point nearest to the vehicle
+        near = np.hypot(fr["near"][i][0] - fr["ego"][0], fr["near"][i][1] - fr["ego"][1])
+        return float(near) if fr["classes"][i] == "car" else fr["distance"][i]
+
+    truth = {fr["frame"]: min((d for d in (distance(fr, i) for i in range(len(fr["ids"]))) if d <= 50.0),
+                              default=np.nan) for fr in scene["frames"]}
+    err = np.array([abs(d - truth[int(k)]) for k, d in zip(trace.nearest_frames, trace.nearest_m)])
+    assert np.nanmedian(err) < 1.0, np.nanmedian(err)
+    assert (trace.nearest_m <= 55.0).all()
+
+
+def test_plot_has_a_latency_scale_for_the_steady_state(tmp_path: Path) -> None:
+    """The latency axis ends at 1.5 x p95, so one slow start-up frame does not flatten it; the plot gets its
+    distance panel only when tracks carry world positions."""
+    import numpy as np
+
+    from stmot_ros.demo import RunTrace, latency_scale, plot_run
+    lat = np.concatenate([[235.0], np.full(99, 8.0)])
+    assert latency_scale(lat) == 12.0
+    assert latency_scale(np.arange(1.0, 21.0)) == 1.5 * np.percentile(np.arange(1.0, 21.0), 95)
+    rows = np.array([[1, 1], [1, 2], [2, 1]], float)
+    frames = np.arange(1, 101)
+    for placed, name in ((True, "three.png"), (False, "two.png")):
+        trace = RunTrace(frames, lat, frames if placed else np.zeros(0, int), np.full(100 if placed else 0, 20.0))
+        plot_run(tmp_path / name, rows, 100, 20.0, trace, 50.0)
+    three, two = cv2.imread(str(tmp_path / "three.png")), cv2.imread(str(tmp_path / "two.png"))
+    assert three.shape[1] == two.shape[1] and three.shape[0] > 1.3 * two.shape[0]
 
 
 def test_demo_on_a_mot15_sequence_equals_offline_tracking(mot15: Path, tmp_path: Path) -> None:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -229,9 +228,9 @@ def test_mot15_gt_against_itself_is_perfect(mot15: Path) -> None:
         assert m["MT"] == len(np.unique(gt[:, 1]))
 
 
-def test_mot15_largest_sequence_is_fast(mot15: Path) -> None:
+def test_mot15_largest_sequence_against_itself_is_perfect(mot15: Path) -> None:
+    """ADL-Rundle-6's ground truth scored against itself (its speed: benchmarks/timings.py)."""
     gt, n = _load_gt(mot15, "ADL-Rundle-6")
-    t0 = time.perf_counter()
     m = evaluate_sequence(gt, gt, n)
-    assert time.perf_counter() - t0 < 5.0  # ~0.1 s in practice; generous bound against slow CI
     assert m["MOTA"] == pytest.approx(100.0) and m["IDF1"] == pytest.approx(100.0)
+    assert (m["FP"], m["FN"], m["IDS"]) == (0, 0, 0)

@@ -30,3 +30,25 @@ def test_prefault_heap_keeps_the_memory_it_wrote() -> None:
 def test_prefault_heap_rejects_sizes_it_cannot_keep(nbytes: int) -> None:
     with pytest.raises(ValueError, match="outside"):
         prefault_heap(nbytes)
+
+
+def test_sigterm_raises_interrupt_inside_the_block_only() -> None:
+    """SIGTERM inside the block is a KeyboardInterrupt (clean-up code runs); after it the old handler is back."""
+    code = ("import os, signal, sys\n"
+            "from stmot_ros.runtime import sigterm_raises_interrupt\n"
+            "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+            "cleaned = False\n"
+            "try:\n"
+            "    with sigterm_raises_interrupt():\n"
+            "        try:\n"
+            "            os.kill(os.getpid(), signal.SIGTERM)  # its handler runs before the next line\n"
+            "        finally:\n"
+            "            cleaned = True\n"
+            "except KeyboardInterrupt:\n"
+            "    pass\n"
+            "else:\n"
+            "    sys.exit('no KeyboardInterrupt')\n"
+            "assert cleaned and signal.getsignal(signal.SIGTERM) is signal.SIG_IGN\n"
+            "os.kill(os.getpid(), signal.SIGTERM)  # ignored again\n")
+    proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

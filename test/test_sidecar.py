@@ -27,13 +27,19 @@ def test_sidecar_is_loaded_and_interpolates(synth_seq: Path) -> None:
 
 
 def test_safe_distance_applies_offline(synth_seq: Path) -> None:
+    """With the sidecar a 10 m safe distance drops most tracks; without it (``calibrate=False``) the safe
+    distance has no effect at all: the rows are those of any other safe distance, and more than at 10 m."""
+    import numpy as np
+
     seq = MOTSequence.open(synth_seq)
     cfg = preset("default").replace(spatial=False)
     far = track_sequence(seq, cfg.replace(safe_distance=200.0))
     near = track_sequence(seq, cfg.replace(safe_distance=10.0))
     plain = track_sequence(seq, cfg.replace(safe_distance=10.0), calibrate=False)
-    assert len(near.rows) < len(far.rows)
-    assert len(plain.rows) == len(far.rows) or len(plain.rows) > len(near.rows)
+    plain_far = track_sequence(seq, cfg.replace(safe_distance=200.0), calibrate=False)
+    assert 0 < len(near.rows) < len(far.rows)
+    assert np.array_equal(plain.rows, plain_far.rows)
+    assert len(plain.rows) > len(near.rows)
 
 
 def test_bad_odometry_names_file_and_line(tmp_path: Path) -> None:

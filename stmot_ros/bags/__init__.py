@@ -24,10 +24,10 @@ from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.export import ExportResult, export_topic, read_topic_rows
 from stmot_ros.bags.info import BagInfo, TopicSummary, bag_info
 from stmot_ros.bags.reader import BagReader, FrameClock
-from stmot_ros.bags.writer import BagWriter, FileSlice
+from stmot_ros.bags.writer import BagWriter, Topic
 
 __all__ = [
     "DEFAULT_START_NS", "BagError", "BagInfo", "BagReader", "BagWriter", "ConvertOptions", "ConvertResult",
-    "ExportResult", "FileSlice", "FrameClock", "SkippedFrame", "TopicSummary", "bag_info", "convert",
+    "ExportResult", "FrameClock", "SkippedFrame", "Topic", "TopicSummary", "bag_info", "convert",
     "convert_sequence", "export_topic", "frame_stamp_ns", "parse_start_time", "read_topic_rows",
 ]

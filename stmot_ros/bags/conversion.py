@@ -46,14 +46,13 @@ from stmot_ros.bags import topics as T
 from stmot_ros.bags.calibration import DEFAULT_HFOV_DEG, camera_for
 from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.odom import frame_poses, read_odom_csv
-from stmot_ros.bags.source import HeadersBeyond, Source, compressed_format, image_size, open_source
-from stmot_ros.bags.writer import BagWriter, FileSlice
+from stmot_ros.bags.source import Source, compressed_format, image_size, open_source
+from stmot_ros.bags.writer import BagWriter
 from stmot_ros.errors import DatasetError
-from stmot_ros.mot15 import MOTSequence, find_sequences
+from stmot_ros.mot15 import find_sequences
 
 NS = 1_000_000_000
 DEFAULT_START_NS = 1_420_070_400 * NS  # 2015-01-01T00:00:00Z (the year of MOT15)
-_HEAD = 4096  # bytes read to check an image's headers (the rest is copied by the kernel)
 
 
 @dataclass(frozen=True)
@@ -172,7 +171,6 @@ class _Job:
     calib: CameraCalibration
     frames: list[int]
     stamps: list[int]
-    image_paths: list[str]
     poses: np.ndarray              # (K, 6) x, y, yaw, vx, vy, wz per frame
     moving: bool                   # poses from a CSV (else all zero)
     gt_ids: dict[int, bytes]       # ground-truth id -> its Detection2D.id bytes
@@ -196,7 +194,7 @@ def _prepare(path: Path, options: ConvertOptions, warn: Callback) -> _Job:
     poses = frame_poses(samples, (np.array(frames) - 1) / info.frame_rate, source=str(options.odom_csv))
     gt = seq.ground_truth
     ids = np.unique(np.concatenate([g.ids for g in gt.values()])) if gt else np.zeros(0, np.int64)
-    return _Job(src, fmt, calib, frames, stamps, _image_paths(seq, frames), poses, samples is not None,
+    return _Job(src, fmt, calib, frames, stamps, poses, samples is not None,
                 {int(j): str(int(j)).encode() for j in ids.tolist()})
 
 
@@ -268,6 +266,7 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
     encoder = cdr.Detection2DArrayEncoder(T.FRAME_CAMERA, options.class_id)
     detections, fmt, gt_ids = seq.detections, job.fmt, job.gt_ids
     decode = options.raw or options.verify_images
+    room = 0 if options.raw else len(cdr.compressed_image_prefix(0, T.FRAME_CAMERA, fmt, 1))
     skipped: list[SkippedFrame] = []
     image_bytes = 0
 
@@ -276,7 +275,7 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
         problem = job.source.bad_frames.get(k)
         image = pixels = None
         if problem is None:
-            problem, image, pixels = _load_image(job.image_paths[i], fmt, info.width, info.height, decode)
+            problem, image, pixels = _load_image(seq.image_path(k), fmt, info.width, info.height, decode, room)
         if problem is not None:
             if not options.skip_bad_frames:
                 raise BagError(f"frame {k}: {problem}")
@@ -285,117 +284,65 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
             if on_frame is not None:
                 on_frame(k)
             continue
-        try:  # until write_many takes it, the image's file descriptor is ours to close
-            if still_cdr is not None:
-                odom = cdr.restamp(still_cdr, stamp)
-            else:
-                x, y, yaw, vx, vy, wz = job.poses[i].tolist()
-                odom = bytes(store.serialize_cdr(odometry(f, stamp, T.FRAME_ODOM, T.FRAME_BASE, x, y, yaw, vx, vy,
-                                                          wz), c_odom.msgtype))
-            if pixels is not None and options.raw:
-                img_msg: list = cdr.bgr8_image_cdr(stamp, T.FRAME_CAMERA, pixels)
-            elif isinstance(image, FileSlice):
-                img_msg = [cdr.compressed_image_prefix(stamp, T.FRAME_CAMERA, fmt, image.length), image]
-            else:
-                img_msg = cdr.compressed_image_cdr(stamp, T.FRAME_CAMERA, image, fmt)
-            d = detections[k]
-            items = [(c_odom, odom), (c_info, cdr.restamp(info_cdr, stamp)), (c_img, img_msg),
-                     (c_det, encoder.encode(stamp, d.boxes, d.scores, validate=False))]
-            if c_gt is not None:
-                g = ground_truth[k]
-                items.append((c_gt, encoder.encode(stamp, g.boxes, g.considered.astype(np.float64),
-                                                   [gt_ids[j] for j in g.ids.tolist()], validate=False)))
-        except BaseException:
-            if isinstance(image, FileSlice):
-                os.close(image.fd)
-            raise
-        image_bytes += image.length if isinstance(image, FileSlice) else len(image)
+        if still_cdr is not None:
+            odom = cdr.restamp(still_cdr, stamp)
+        else:
+            x, y, yaw, vx, vy, wz = job.poses[i].tolist()
+            odom = bytes(store.serialize_cdr(odometry(f, stamp, T.FRAME_ODOM, T.FRAME_BASE, x, y, yaw, vx, vy, wz),
+                                             c_odom.msgtype))
+        if options.raw:
+            img_msg: bytearray | list = cdr.bgr8_image_cdr(stamp, T.FRAME_CAMERA, pixels)
+        else:  # the file's bytes follow the room left for the prefix
+            image[:room] = cdr.compressed_image_prefix(stamp, T.FRAME_CAMERA, fmt, len(image) - room)
+            img_msg = image
+        d = detections[k]
+        items = [(c_odom, odom), (c_info, cdr.restamp(info_cdr, stamp)), (c_img, img_msg),
+                 (c_det, encoder.encode(stamp, d.boxes, d.scores, validate=False))]
+        if c_gt is not None:
+            g = ground_truth[k]
+            items.append((c_gt, encoder.encode(stamp, g.boxes, g.considered.astype(np.float64),
+                                               [gt_ids[j] for j in g.ids.tolist()], validate=False)))
+        image_bytes += len(image) - room
         writer.write_many(stamp, items)
         if on_frame is not None:
             on_frame(k)
     return skipped, image_bytes
 
 
-def _image_paths(seq: MOTSequence, frames: list[int]) -> list[str]:
-    """``str(seq.image_path(k))`` for every frame, by string formatting where that gives the same paths
-    (pathlib costs ~4 us per path, a tenth of a frame's budget)."""
-    first, last = str(seq.image_path(frames[0])), str(seq.image_path(frames[-1]))
-    ext = seq.info.im_ext
-    suffix = f"{frames[0]:06d}{ext}"
-    if first.endswith(suffix):
-        prefix = first[:-len(suffix)]
-        paths = [f"{prefix}{k:06d}{ext}" for k in frames]
-        if paths[0] == first and paths[-1] == last:
-            return paths
-    return [str(seq.image_path(k)) for k in frames]
-
-
-def _read_file(path: str) -> bytes:
-    """The whole file (os-level calls: about half the time of ``Path.read_bytes`` for ~100 kB files)."""
-    fd = os.open(path, os.O_RDONLY)
+def _load_image(path: Path, fmt: str | None, width: int, height: int, decode: bool,
+                room: int = 0) -> tuple[str | None, bytearray | None, np.ndarray | None]:
+    """(problem, buffer, pixels) of one frame's image file. ``buffer`` holds ``room`` free bytes and then the
+    file, read into it once, so that the message (a CDR prefix, then the file) needs no copy of the file. The
+    file's headers and end marker are checked (:func:`~stmot_ros.bags.source.image_size`); with ``decode`` it
+    is decoded into ``pixels`` (BGR). A problem names the file."""
     try:
-        chunks = [os.read(fd, os.fstat(fd).st_size + 1)]
-        while chunks[-1]:
-            chunks.append(os.read(fd, 1 << 20))
-        return b"".join(chunks)
-    finally:
-        os.close(fd)
-
-
-def _load_image(path: str, fmt: str | None, width: int, height: int,
-                decode: bool) -> tuple[str | None, FileSlice | bytes | None, np.ndarray | None]:
-    """(problem, image, pixels): the checked file as a FileSlice (passthrough: only its headers and last bytes
-    are read) or as bytes (``decode``: decoded into ``pixels``, BGR). A problem names the file."""
-    if decode:
-        try:
-            data = _read_file(path)
-        except FileNotFoundError:
-            return f"{path}: image file is missing", None, None
-        except OSError as e:
-            return f"{path}: cannot read image: {e.strerror or e}", None, None
-        if fmt is not None:
-            try:
-                w, h = image_size(data, fmt)
-            except ValueError as e:
-                return f"{path}: {e}", None, None
-            if (w, h) != (width, height):
-                return f"{path}: image is {w}x{h} but seqinfo.ini says {width}x{height}", None, None
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-        if img is None:
-            return f"{path}: cannot decode image", None, None
-        if img.shape[:2] != (height, width):
-            return f"{path}: image is {img.shape[1]}x{img.shape[0]} but seqinfo.ini says {width}x{height}", None, None
-        return None, data, img
-    assert fmt is not None
-    try:
-        fd = os.open(path, os.O_RDONLY)
+        with open(path, "rb", buffering=0) as f:
+            size = os.fstat(f.fileno()).st_size
+            buf = bytearray(room + size)
+            got = f.readinto(memoryview(buf)[room:])
+            more = f.read(1)  # nothing past the size fstat gave
     except FileNotFoundError:
         return f"{path}: image file is missing", None, None
     except OSError as e:
         return f"{path}: cannot read image: {e.strerror or e}", None, None
-    try:
-        size = os.fstat(fd).st_size
-        head = os.pread(fd, _HEAD, 0)
-        tail = os.pread(fd, 16, max(0, size - 16)) if size > _HEAD else head
+    if got != size or more:
+        return f"{path}: image file changed size while being read (fstat said {size} bytes)", None, None
+    data = memoryview(buf)[room:]
+    if fmt is not None:
         try:
-            w, h = image_size(head, fmt, tail)
-        except HeadersBeyond:
-            if size <= len(head):
-                raise
-            w, h = image_size(os.pread(fd, size, 0), fmt, tail)
+            w, h = image_size(data, fmt)
+        except ValueError as e:
+            return f"{path}: {e}", None, None
         if (w, h) != (width, height):
-            problem = f"{path}: image is {w}x{h} but seqinfo.ini says {width}x{height}"
-        else:
-            return None, FileSlice(fd, 0, size, path), None
-    except ValueError as e:
-        problem = f"{path}: {e}"
-    except OSError as e:
-        problem = f"{path}: cannot read image: {e.strerror or e}"
-    except BaseException:
-        os.close(fd)
-        raise
-    os.close(fd)
-    return problem, None, None
+            return f"{path}: image is {w}x{h} but seqinfo.ini says {width}x{height}", None, None
+    if not decode:
+        return None, buf, None
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        return f"{path}: cannot decode image", None, None
+    if img.shape[:2] != (height, width):
+        return f"{path}: image is {img.shape[1]}x{img.shape[0]} but seqinfo.ini says {width}x{height}", None, None
+    return None, buf, img
 
 
 def convert(paths: Iterable[Path | str], out_dir: Path | str, options: ConvertOptions = ConvertOptions(), *,

@@ -45,33 +45,33 @@ def compressed_format(ext: str) -> str | None:
     return "jpeg" if e in (".jpg", ".jpeg") else "png" if e == ".png" else None
 
 
-class HeadersBeyond(ValueError):
-    """The encoded image's headers continue past the bytes given (give more of the file)."""
+def image_size(data: bytes | bytearray | memoryview, fmt: str) -> tuple[int, int]:
+    """(width, height) of the encoded image file ``data`` (all of it), from a JPEG's frame header or a PNG's
+    IHDR, checking that the file is complete: it ends with the JPEG end-of-image marker / the PNG IEND chunk.
+    Does not decode pixels. ValueError says what is wrong.
 
-
-def image_size(head: bytes, fmt: str, tail: bytes | None = None) -> tuple[int, int]:
-    """(width, height) from a JPEG's frame header or a PNG's IHDR in ``head`` (the start of the file, or all
-    of it), checking that the file is complete: ``tail`` (its last bytes; default ``head``) ends with the
-    JPEG end-of-image marker / the PNG IEND chunk. Does not decode pixels. ValueError says what is wrong
-    (HeadersBeyond when the headers do not end within ``head``)."""
-    tail = head if tail is None else tail
+    Hand-made: the JPEG's marker segments are walked here, 2-3 us per MOT15 file. OpenCV reads a size only by
+    decoding the whole image (1-3 ms at 640x480); Pillow's lazy ``Image.open``, the cheapest library reading
+    of the header, takes 36-58 us per file, and a passthrough conversion took 21-29 % longer with it
+    (TUD-Stadtmitte, ADL-Rundle-6, interleaved runs; docs/performance.md, Bag conversion)."""
+    n = len(data)
     if fmt == "png":
-        if head[:8] != _PNG_SIG or head[12:16] != b"IHDR" or len(head) < 24:
+        if data[:8] != _PNG_SIG or data[12:16] != b"IHDR" or n < 24:
             raise ValueError("not a PNG file (bad signature or IHDR)")
-        if len(tail) < 8 or tail[-8:-4] != b"IEND":
+        if data[n - 8:n - 4] != b"IEND":
             raise ValueError("truncated PNG (no IEND chunk at the end)")
-        return struct.unpack(">II", head[16:24])
-    if head[:2] != b"\xff\xd8":
+        return struct.unpack(">II", data[16:24])
+    if data[:2] != b"\xff\xd8":
         raise ValueError("not a JPEG file (no start-of-image marker)")
-    n, i = len(head), 2
+    i = 2
     while True:
-        while i + 1 < n and head[i] == 0xFF and head[i + 1] == 0xFF:
+        while i + 1 < n and data[i] == 0xFF and data[i + 1] == 0xFF:
             i += 1  # fill bytes
         if i + 4 > n:
-            raise HeadersBeyond("truncated JPEG (ends inside its headers)")
-        if head[i] != 0xFF:
+            raise ValueError("truncated JPEG (ends inside its headers)")
+        if data[i] != 0xFF:
             raise ValueError(f"corrupt JPEG (bad marker at byte {i})")
-        marker = head[i + 1]
+        marker = data[i + 1]
         if marker == 0x01 or 0xD0 <= marker <= 0xD7:
             i += 2
             continue
@@ -79,12 +79,12 @@ def image_size(head: bytes, fmt: str, tail: bytes | None = None) -> tuple[int, i
             raise ValueError("corrupt JPEG (no frame header before the image data)")
         if marker in _SOF:
             if i + 9 > n:
-                raise HeadersBeyond("truncated JPEG (ends inside its frame header)")
-            height, width = struct.unpack(">HH", head[i + 5:i + 9])
-            if tail[-2:] != b"\xff\xd9":
+                raise ValueError("truncated JPEG (ends inside its frame header)")
+            height, width = struct.unpack(">HH", data[i + 5:i + 9])
+            if data[n - 2:] != b"\xff\xd9":
                 raise ValueError("truncated JPEG (no end-of-image marker)")
             return width, height
-        i += 2 + ((head[i + 2] << 8) | head[i + 3])
+        i += 2 + ((data[i + 2] << 8) | data[i + 3])
 
 
 def open_source(path: Path | str, *, skip_bad_frames: bool = False, default_frame_rate: float = 30.0) -> Source:

@@ -10,43 +10,60 @@ half-written ``OUT/NAME`` (a hard kill cannot clean up, so such leftovers may ne
 existing ``OUT/NAME`` is replaced only with ``overwrite=True`` and only if it is a bag (holds
 ``metadata.yaml``) or an empty folder.
 
-The rosbag2 layer (connections, counts, ``metadata.yaml``) is written here, in the key order and layout of
-rosbag2 Jazzy's ``metadata.yaml`` (version 9: QoS profiles as a YAML list with string enum names,
-``type_description_hash`` = the RIHS01 hash, ``custom_data``, ``ros_distro``) by a small block-YAML emitter:
-rosbags' own ``Writer`` spends ~90 ms per bag in ruamel.yaml (PyYAML ~2 ms), more than a plain copy of a
-short sequence takes. ``ros_distro`` is ``jazzy``: the message definitions and hashes embedded are ROS 2 Jazzy's (the MCAP header
-names the writing library, ``rosbags-<version>``).
+``NAME.mcap`` is written by the ``mcap`` package's :class:`mcap.writer.Writer` with the records rosbag2 Jazzy's
+MCAP plugin writes: profile ``ros2``; a ``ros2msg`` schema per message type (the definition text of the
+typestore); a ``cdr`` channel per topic whose metadata holds ``offered_qos_profiles`` (YAML text) and
+``topic_type_hash`` (RIHS01); log time = publish time, sequence 0; a ``rosbag2`` metadata record naming
+``ROS_DISTRO``. Chunks are uncompressed, of up to 1 MiB, each with its CRC (which Jazzy's plugin leaves out by
+default), followed by their message indexes; the summary holds statistics and the chunk and metadata indexes.
+The header names the writing library (``mcap-python/<version>``).
 
-The MCAP file is written by :mod:`stmot_ros.bags.mcap_storage` (rosbags' MCAP storage with copy-free chunks;
-image files go in with ``sendfile``).
+``metadata.yaml`` is written with PyYAML in the key order of rosbag2 Jazzy's (version 9: QoS profiles as a
+YAML list with string enum names, ``type_description_hash`` = the RIHS01 hash, ``custom_data``,
+``ros_distro``). ``ros_distro`` is ``jazzy``: the message definitions and hashes embedded are ROS 2 Jazzy's.
+Nothing in either file depends on the clock: the same writes, with the same library versions, give the same
+bytes.
 """
 from __future__ import annotations
 
-import json
 import os
-import re
 import secrets
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any, Union
 
-from rosbags.interfaces import (
-    Connection,
-    ConnectionExtRosbag2,
-    MessageDefinition,
-    MessageDefinitionFormat,
-    Qos,
-)
-from rosbags.rosbag2.enums import CompressionMode
-from rosbags.typesys.store import Typestore
+import yaml
+from mcap.writer import CompressionType, Writer
+from rosbags.interfaces import Qos
 
 from stmot_ros.bags.errors import BagError
-from stmot_ros.bags.mcap_storage import Buffers, FileSlice, _McapStorage
 
-__all__ = ["BagWriter", "FileSlice", "is_bag", "qos_yaml"]
+if TYPE_CHECKING:
+    from rosbags.typesys.store import Typestore
+
+__all__ = ["BagWriter", "Topic", "is_bag", "qos_yaml"]
+
+CHUNK_BYTES = 1 << 20  # a chunk is closed once it holds more than this (rosbags' and mcap-python's default)
+
+Buffer = Union[bytes, bytearray, memoryview]
+Data = Union[Buffer, Sequence[Buffer]]
+
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's emitter when PyYAML was built with it
+
+
+def _yaml(doc: Any) -> str:
+    """Block YAML, keys in their order, strings that could read as something else quoted, no line folding."""
+    return yaml.dump(doc, Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True,
+                     width=1 << 20)
+
+
+def _open_output(path: Path) -> IO[bytes]:
+    """The new MCAP file, buffered (the mcap writer issues many small writes between the chunks)."""
+    return path.open("xb")
 
 
 def is_bag(path: Path) -> bool:
@@ -73,63 +90,16 @@ def qos_yaml(profiles: Sequence[Qos]) -> list[dict[str, Any]]:
              "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions)} for q in profiles]
 
 
-_PLAIN = re.compile(r"[A-Za-z_/][A-Za-z0-9_./-]*")
-_RESERVED = {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
+@dataclass(frozen=True)
+class Topic:
+    """A topic of one bag, as :meth:`BagWriter.add_topic` returns it: ``id`` is its MCAP channel id,
+    ``digest`` the RIHS01 hash of ``msgtype``."""
 
-
-def _scalar(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    s = str(v)
-    return s if _PLAIN.fullmatch(s) and s.lower() not in _RESERVED else json.dumps(s)
-
-
-def _leaf(x: Any) -> str:
-    return ("{}" if isinstance(x, dict) else "[]") if isinstance(x, (dict, list)) else _scalar(x)
-
-
-def _emit(v: Any, indent: int, out: list[str]) -> None:
-    """Block YAML in yaml-cpp's layout (what rosbag2 writes): sequences indented under their key."""
-    pad = " " * indent
-    if isinstance(v, dict):
-        for k, x in v.items():
-            if isinstance(x, (dict, list)) and x:
-                out.append(f"{pad}{_scalar(k)}:\n")
-                _emit(x, indent + 2, out)
-            else:
-                out.append(f"{pad}{_scalar(k)}: {_leaf(x)}\n")
-    else:
-        for x in v:
-            if isinstance(x, (dict, list)) and x:
-                sub: list[str] = []
-                _emit(x, indent + 2, sub)
-                out.append(f"{pad}- {sub[0][indent + 2:]}")
-                out.extend(sub[1:])
-            else:
-                out.append(f"{pad}- {_leaf(x)}\n")
-
-
-def _dump(doc: Any, indent: int = 0) -> str:
-    """``doc`` (dicts, lists, str, int, bool) as block YAML; strings that could read as something else are
-    double-quoted (JSON escapes are YAML escapes). ``yaml.safe_load`` gives ``doc`` back (tested)."""
-    out: list[str] = []
-    _emit(doc, indent, out)
-    return "".join(out)
-
-
-def _definition(store: Typestore, msgtype: str) -> tuple[str, str]:
-    """(message definition text, RIHS01 hash) of ``msgtype``, computed once per store and type."""
-    key = (id(store), msgtype)
-    hit = _DEFINITIONS.get(key)
-    if hit is None or hit[0] is not store:
-        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-        hit = _DEFINITIONS[key] = (store, msgdef, store.hash_rihs01(msgtype))
-    return hit[1], hit[2]
-
-
-_DEFINITIONS: dict[tuple[int, str], tuple[Typestore, str, str]] = {}
+    id: int
+    topic: str
+    msgtype: str
+    digest: str
+    owner: BagWriter = field(repr=False, compare=False)
 
 
 class BagWriter:
@@ -154,10 +124,12 @@ class BagWriter:
         self.messages = 0
         self.payload_bytes = 0
         self._tmp: Path | None = None
-        self._storage: _McapStorage | None = None
-        self._conns: list[Connection] = []
+        self._file: IO[bytes] | None = None
+        self._mcap: Writer | None = None
+        self._topics: list[Topic] = []
+        self._schemas: dict[str, tuple[int, str]] = {}  # message type -> (MCAP schema id, RIHS01 hash)
         self._qos: dict[int, list[dict[str, Any]]] = {}
-        self._qos_text: dict[tuple[Qos, ...], str] = {}
+        self._qos_text: dict[tuple[Qos, ...], str] = {}  # offered profiles -> their YAML (channel metadata)
         self._counts: dict[int, int] = {}
         self._custom: dict[str, str] = {}
         self._t_min = 2**63 - 1
@@ -183,7 +155,9 @@ class BagWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=self.path.parent))
             self._work.mkdir()
-            self._storage = _McapStorage(self._work, CompressionMode.NONE)
+            self._file = _open_output(self._work / f"{self.path.name}.mcap")
+            self._mcap = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE)
+            self._mcap.start(profile="ros2")
         except OSError as e:
             self._abort()
             raise BagError(f"{self.path}: cannot create bag: {e}") from e
@@ -192,63 +166,69 @@ class BagWriter:
             raise
         return self
 
-    def _live(self) -> _McapStorage:
-        if self._storage is None:
+    def _live(self) -> Writer:
+        if self._mcap is None:
             raise BagError(f"{self.path}: bag is not open for writing")
-        return self._storage
+        return self._mcap
 
-    def add_topic(self, topic: str, msgtype: str, qos: Qos | Sequence[Qos]) -> Connection:
+    def add_topic(self, topic: str, msgtype: str, qos: Qos | Sequence[Qos]) -> Topic:
         """Register ``topic`` of ``msgtype`` (definition and RIHS01 hash from the typestore) with offered QoS."""
-        storage = self._live()
-        if any(c.topic == topic for c in self._conns):
+        mcap = self._live()
+        if any(t.topic == topic for t in self._topics):
             raise BagError(f"{self.path}: topic {topic} added twice")
         profiles = [qos] if isinstance(qos, Qos) else list(qos)
+        qos_doc = qos_yaml(profiles)
         try:
-            msgdef, digest = _definition(self.store, msgtype)
-        except Exception as e:  # rosbags raises KeyError / TypesysError for unknown types
-            raise BagError(f"{self.path}: cannot add topic {topic}: unknown message type {msgtype!r} ({e})") from e
-        conn = Connection(id=len(self._conns) + 1, topic=topic, msgtype=msgtype,
-                          msgdef=MessageDefinition(MessageDefinitionFormat.MSG, msgdef), digest=digest, msgcount=0,
-                          ext=ConnectionExtRosbag2(serialization_format="cdr", offered_qos_profiles=profiles),
-                          owner=self)
-        if all(c.msgtype != msgtype for c in self._conns):
-            storage.add_msgtype(conn)
-        self._qos[conn.id] = qos_yaml(profiles)
-        key = tuple(profiles)
-        if key not in self._qos_text:
-            self._qos_text[key] = _dump(self._qos[conn.id]).strip()
-        storage.add_connection(conn, self._qos_text[key])
-        self._conns.append(conn)
-        self._counts[conn.id] = 0
-        return conn
-
-    def write(self, conn: Connection, stamp_ns: int, data: Buffers) -> None:
-        """Write one serialized message at log time ``stamp_ns``; ``data`` is the CDR bytes or a list of
-        parts whose concatenation they are (bytes-like or :class:`FileSlice`). Buffers are referenced until
-        written: do not modify them. The bag owns the descriptor of a FileSlice from this call on."""
-        self.write_many(stamp_ns, ((conn, data),))
-
-    def write_many(self, stamp_ns: int, items: Sequence[tuple[Connection, Buffers]]) -> None:
-        """Write several messages that share log time ``stamp_ns`` (same rules as :meth:`write`)."""
-        storage = self._live()
-        for conn, _ in items:
-            if conn.owner is not self:
-                raise BagError(f"{self.path}: topic {conn.topic} was not added to this bag")
-        try:
-            self.payload_bytes += storage.write_many(stamp_ns, items)
+            if msgtype not in self._schemas:
+                try:
+                    msgdef, _ = self.store.generate_msgdef(msgtype, ros_version=2)
+                    digest = self.store.hash_rihs01(msgtype)
+                except Exception as e:  # rosbags raises KeyError / TypesysError for unknown types
+                    raise BagError(f"{self.path}: cannot add topic {topic}: unknown message type {msgtype!r} "
+                                   f"({e})") from e
+                self._schemas[msgtype] = mcap.register_schema(msgtype, "ros2msg", msgdef.encode()), digest
+            schema, digest = self._schemas[msgtype]
+            text = self._qos_text.get(tuple(profiles))
+            if text is None:
+                text = self._qos_text[tuple(profiles)] = _yaml(qos_doc).rstrip("\n")
+            cid = mcap.register_channel(topic, "cdr", schema, {"offered_qos_profiles": text, "topic_type_hash": digest})
         except OSError as e:
             raise BagError(f"{self.path}: cannot write: {e}") from e
-        for conn, _ in items:
-            self._counts[conn.id] += 1
+        handle = Topic(cid, topic, msgtype, digest, self)
+        self._topics.append(handle)
+        self._qos[cid] = qos_doc
+        self._counts[cid] = 0
+        return handle
+
+    def write(self, topic: Topic, stamp_ns: int, data: Data) -> None:
+        """Write one serialized message at log time ``stamp_ns``: its CDR bytes, or a sequence of buffers whose
+        concatenation they are (as :mod:`msg_adapters.cdr` returns image messages)."""
+        self.write_many(stamp_ns, ((topic, data),))
+
+    def write_many(self, stamp_ns: int, items: Sequence[tuple[Topic, Data]]) -> None:
+        """Write several messages that share log time ``stamp_ns`` (same rules as :meth:`write`)."""
+        mcap = self._live()
+        for topic, _ in items:
+            if topic.owner is not self:
+                raise BagError(f"{self.path}: topic {topic.topic} was not added to this bag")
+        try:
+            for topic, data in items:
+                if not isinstance(data, (bytes, bytearray, memoryview)):
+                    data = b"".join(data)
+                mcap.add_message(topic.id, stamp_ns, data, stamp_ns)
+                self.payload_bytes += memoryview(data).nbytes
+                self._counts[topic.id] += 1
+        except OSError as e:
+            raise BagError(f"{self.path}: cannot write: {e}") from e
         self.messages += len(items)
         if stamp_ns < self._t_min:
             self._t_min = stamp_ns
         if stamp_ns > self._t_max:
             self._t_max = stamp_ns
 
-    def write_message(self, conn: Connection, stamp_ns: int, msg: Any) -> None:
+    def write_message(self, topic: Topic, stamp_ns: int, msg: Any) -> None:
         """Serialize a rosbags message of the topic's type and write it."""
-        self.write(conn, stamp_ns, self.store.serialize_cdr(msg, conn.msgtype))
+        self.write(topic, stamp_ns, self.store.serialize_cdr(msg, topic.msgtype))
 
     def set_custom_data(self, values: Mapping[str, str]) -> None:
         """Strings stored in metadata.yaml ``custom_data``."""
@@ -260,7 +240,7 @@ class BagWriter:
     @property
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic."""
-        return {c.topic: self._counts[c.id] for c in self._conns}
+        return {t.topic: self._counts[t.id] for t in self._topics}
 
     def metadata(self) -> dict[str, Any]:
         """The ``rosbag2_bagfile_information`` mapping as it stands (rosbag2 Jazzy's fields and key order)."""
@@ -274,9 +254,9 @@ class BagWriter:
             "starting_time": {"nanoseconds_since_epoch": start},
             "message_count": self.messages,
             "topics_with_message_count": [
-                {"topic_metadata": {"name": c.topic, "type": c.msgtype, "serialization_format": "cdr",
-                                    "offered_qos_profiles": self._qos[c.id], "type_description_hash": c.digest},
-                 "message_count": self._counts[c.id]} for c in self._conns],
+                {"topic_metadata": {"name": t.topic, "type": t.msgtype, "serialization_format": "cdr",
+                                    "offered_qos_profiles": self._qos[t.id], "type_description_hash": t.digest},
+                 "message_count": self._counts[t.id]} for t in self._topics],
             "compression_format": "",
             "compression_mode": "",
             "relative_file_paths": [name],
@@ -292,10 +272,14 @@ class BagWriter:
             self._abort()
             return
         try:
-            body = _dump(self.metadata(), indent=2)  # the file nests it under rosbag2_bagfile_information
-            self._live().close(9, "".join(line[2:] for line in body.splitlines(keepends=True)).strip())
-            self._storage = None
-            (self._work / "metadata.yaml").write_text("rosbag2_bagfile_information:\n" + body, encoding="utf-8")
+            mcap, out = self._live(), self._file
+            assert out is not None
+            mcap.add_metadata("rosbag2", {"ROS_DISTRO": self.ROS_DISTRO})
+            mcap.finish()
+            self._mcap, self._file = None, None
+            out.close()
+            (self._work / "metadata.yaml").write_text(_yaml({"rosbag2_bagfile_information": self.metadata()}),
+                                                      encoding="utf-8")
             self._publish()
         except BaseException as e:
             self._abort()
@@ -304,11 +288,11 @@ class BagWriter:
             raise
 
     def _abort(self) -> None:
-        storage, self._storage = self._storage, None
-        if storage is not None:
+        out, self._file, self._mcap = self._file, None, None
+        if out is not None:
             try:
-                storage.abort()
-            except Exception:  # noqa: BLE001 - the original error matters, not this one
+                out.close()
+            except OSError:  # the original error matters, not this one
                 pass
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)

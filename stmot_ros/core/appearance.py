@@ -5,27 +5,25 @@ Spatiotemporal Feature Correlation") is the colour histogram of each box region;
 cosine of two histograms (eq. 5), each first multiplied element-wise by the per-bin discriminative
 weights that :class:`stmot_ros.core.ilda.IncrementalLDA` maintains over the tracked objects.
 
-Design (defaults chosen on MOT15 ADL-Rundle-6, TUD-Campus, TUD-Stadtmitte: public detections matched to
-ground truth, same-id vs different-id cosine between frames 10 apart; ROC AUC / rank-1 id accuracy
-0.958 / 0.882 for one stripe, 0.968 / 0.906 for the defaults, 0.973 / 0.911 with ILDA weights at beta 0.5):
+Design (each default chosen on the three shared MOT15 sequences by how well the cosine separates same-id from
+different-id pairs of boxes; the figures are in docs/performance.md):
 
-* each box is shrunk to its central ``inner`` fraction (default 80 % of the width, full height: beats 100 %
-  and 60 %) to cut background, clipped to the image, and resized with ``cv2.INTER_AREA`` to a fixed
-  ``patch_size`` patch (default 16 x 32 pixels; 32 x 64 measured no better), so the cost does not depend on
-  image resolution or box size;
-* the patch is converted to HSV (OpenCV 8-bit: H in [0, 180), S and V in [0, 256)); HSV beat BGR marginals
-  by about 0.02 AUC;
+* each box is shrunk to its central ``inner`` fraction (default 80 % of the width, full height) to cut
+  background, clipped to the image, and resized with ``cv2.INTER_AREA`` to a fixed ``patch_size`` patch
+  (default 16 x 32 pixels), so the cost does not depend on image resolution or box size;
+* the patch is converted to HSV (OpenCV 8-bit: H in [0, 180), S and V in [0, 256)), which separates people
+  better than BGR marginals;
 * ``mode="hs_v"`` (default): a joint hue x saturation histogram (``bins[0] * bins[1]`` cells) followed by
   a value histogram (``bins[2]`` cells). Hue bins are centred on red (bin 0 spans hue 0 degrees +- half a
   bin, so red does not split across the 0/360 wrap); low-saturation (grey) pixels fall into the low-S cells
   where their unstable hue hardly matters. ``mode="hsv"`` concatenates H, S and V marginals and
   ``mode="bgr"`` concatenates B, G, R marginals (both kept for comparison and tuning);
 * ``stripes=2`` (default) splits the patch into an upper and a lower half (torso / legs of pedestrians)
-  and stacks the two histograms, doubling D at no measurable extra cost (3 stripes measured worse);
+  and stacks the two histograms, doubling D;
 * the whole vector is L1-normalised (sums to 1; each stripe sums to ``1 / stripes``); a box that is
   degenerate (w or h <= 0, non-finite) or entirely outside the image gives an all-zero row.
 
-Cost: about 0.7 ms for 20 boxes of a 1920 x 1080 frame (dominated by the 20 cv2.resize calls).
+The cost is dominated by the one ``cv2.resize`` per box.
 """
 from __future__ import annotations
 
@@ -81,8 +79,8 @@ def _crop_windows(boxes: np.ndarray, inner: tuple[float, float], patch_size: tup
     """Integer pixel windows (x0, y0, x1, y1), half-open, of the central ``inner`` part clipped to the image.
 
     Windows at least 3 patches wide and high are snapped (about their centre, by at most half a patch per
-    axis) to integer multiples of ``patch_size``: cv2.INTER_AREA then takes its exact integer-ratio fast path
-    (about 3x faster for large boxes, and every patch pixel averages the same number of image pixels).
+    axis) to integer multiples of ``patch_size``: cv2.INTER_AREA then takes its exact integer-ratio path
+    (cheaper for large boxes, and every patch pixel averages the same number of image pixels).
     Rows with x1 <= x0 or y1 <= y0 (degenerate or outside boxes) are the invalid ones."""
     x, y, w, h = (boxes[:, i] for i in range(4))
     cx, cy = x + 0.5 * w, y + 0.5 * h

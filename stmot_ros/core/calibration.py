@@ -99,12 +99,17 @@ def interpolate_pose(samples: Sequence[EgoPose] | np.ndarray, t: float, max_extr
 
 
 class PoseBuffer:
-    """Bounded, time-ordered buffer of the latest ``maxlen`` EgoPose samples; ``at`` is O(log n)."""
+    """Bounded, time-ordered buffer of the latest ``maxlen`` EgoPose samples, and (with ``max_age``, s) of those
+    at most ``max_age`` older than the newest; ``at`` is O(log n). ``max_age`` may change at any time: it
+    applies from the next sample on."""
 
-    def __init__(self, maxlen: int = 1000) -> None:
+    def __init__(self, maxlen: int = 1000, max_age: float | None = None) -> None:
         if maxlen < 1:
             raise CalibrationError(f"PoseBuffer maxlen={maxlen}: must be >= 1")
+        if max_age is not None and not max_age > 0:
+            raise CalibrationError(f"PoseBuffer max_age={max_age!r}: must be > 0")
         self.maxlen = maxlen
+        self.max_age = max_age
         self._times: list[float] = []
         self._poses: list[EgoPose] = []
         self._start = 0  # logical content is [_start:]; compacted lazily so add() is amortised O(1)
@@ -120,7 +125,7 @@ class PoseBuffer:
         """Append ``pose``; return False (and store nothing) when its stamp is before the newest one.
 
         A sample with the newest stamp replaces it (duplicate message). Non-finite values raise
-        CalibrationError. The oldest sample is dropped beyond ``maxlen``.
+        CalibrationError. The oldest samples are dropped beyond ``maxlen`` and beyond ``max_age``.
         """
         if not all(math.isfinite(v) for v in (pose.t, pose.x, pose.y, pose.yaw)):
             raise CalibrationError(f"pose {pose!r}: non-finite field")
@@ -133,9 +138,11 @@ class PoseBuffer:
         self._poses.append(pose)
         if len(self) > self.maxlen:
             self._start += 1
-            if self._start >= self.maxlen:
-                del self._times[:self._start], self._poses[:self._start]
-                self._start = 0
+        if self.max_age is not None:
+            self._start = bisect.bisect_left(self._times, pose.t - self.max_age, self._start)
+        if self._start >= max(self.maxlen, len(self._times) // 2):  # compact, amortised O(1)
+            del self._times[:self._start], self._poses[:self._start]
+            self._start = 0
         return True
 
     @property

@@ -251,12 +251,12 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
 
 PRESETS: dict[str, dict[str, Any]] = {
     "default": {},  # online: the field defaults
-    "online": {},   # the same settings under the name older scripts use
+    "online": {},   # another name of default
     # backfilling confirmed tracks makes a stricter confirmation free: min_hits 6 without the fast path
     "near-online": {"output_lag": 5, "min_hits": 6, "fast_confirm_quantile": 1.0},
     "vehicle": {
         # tuned on the synthetic driving scene (stmot synth): ego motion makes image motion fast, detector
-        # scores are calibrated in [0, 1], boxes are tight; measured in the README ("A synthetic driving scene")
+        # scores are calibrated in [0, 1], boxes are tight; scores in docs/synth.md
         "std_position": 0.05,
         "std_velocity": 0.02,
         "min_hits": 2,

@@ -16,7 +16,8 @@ the report floor (its newest snapshot in the window decides), and
 
 So the ``min_hits`` frames a tentative track needs before confirmation are reported once it is confirmed
 (back-filled), a short miss is bridged by interpolation instead of extrapolation, and predicted boxes of a track
-that is about to be lost are not reported as if it went on. Measured on MOT15 in the README ("Results").
+that is about to be lost are not reported as if it went on. Scores on MOT15: docs/results.md ("Online and near-online
+output").
 
 The window is generic in its frame key (a frame number offline, a stamped header in the node); memory is the
 ``lag + 1`` newest frames' snapshots plus one snapshot per live track.

@@ -19,13 +19,10 @@ tracker multiplies them into the histograms before the cosine (paper: "the proje
 with the colour histogram of the area"). ``beta`` mixes them with 1: w' = (1 - beta) + beta * w, so beta = 0
 disables the weighting and beta = 1 uses it fully; mixing keeps the mean at 1.
 
-Measured on MOT15 (public detections matched to ground truth, colour histograms with the defaults of
-``color_histograms``, D = 72, classes forgotten 30 frames after their last sample): the weighted cosine
-raises same- vs different-id ROC AUC from 0.968 to 0.973 with beta = 0.5 (beta = 1 alike), best with
-regularization 0.01-0.1 and n_components >= 8; regularization 10 makes it worse than no weighting.
-Costs at D = 64, C = 30: update about 13 us per sample, solve about 0.22 ms, feature_weights about 7 us.
-scipy's OpenBLAS may use several threads for these tiny matrices, which on a loaded machine causes
-multi-millisecond latency spikes: run the tracker with OPENBLAS_NUM_THREADS=1.
+The defaults (beta 0.5, regularization 0.01-0.1, n_components >= 8) were chosen on MOT15 by how well the
+weighted cosine separates same- from different-id pairs; the figures, and the costs of update, solve and
+feature_weights, are in docs/performance.md. The matrices are tiny, so BLAS threads only add latency: the entry
+points run BLAS single-threaded (:func:`stmot_ros.runtime.single_threaded_blas`).
 """
 from __future__ import annotations
 
@@ -154,7 +151,7 @@ class IncrementalLDA:
         Solves the same problem as ``scipy.linalg.eigh(S_b, S_w + r I)`` (top k), through that routine's own
         Cholesky reduction S_w + r I = L L^T but exploiting rank(S_b) <= C - 1: with G = L^-1 B^T (D, C),
         L^-1 S_b L^-T = G G^T, so the eigenvalues are the squared singular values of G and W = L^-T U_k.
-        This costs about 0.2 ms at D = 64, C = 30 for any k (a full generalised eigh takes 0.3-0.9 ms).
+        Its cost does not depend on k, and it is below that of a full generalised eigh (docs/performance.md).
         If S_w + r I is not positive definite (regularization 0 with too few samples), the smallest ridge
         1e-9 * trace(S_w) / D + eps is used instead."""
         n_classes = len(self.classes)

@@ -114,7 +114,7 @@ def horn_schunck(
             raise FlowError(f"horn_schunck: init has shape {init.shape}, expected {(*p.shape, 2)}")
         u = np.array(init[..., 0], np.float32, order="C")
         v = np.array(init[..., 1], np.float32, order="C")
-    # Single-channel planes and in-place numpy ops: ~40 us per iteration on a 160x120 grid.
+    # single-channel float32 planes; the update runs in place in two scratch buffers
     resid = np.empty(p.shape, np.float32)
     tmp = np.empty(p.shape, np.float32)
     for _ in range(iterations):

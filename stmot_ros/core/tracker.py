@@ -4,7 +4,7 @@ clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes
 -> report. Each step is a function of its own module (see the package docstring); this module only orders them
 and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
 
-Choices beyond the paper (each switchable in :class:`TrackerConfig`, measured in the README's ablation):
+Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in docs/results.md's ablation):
 * a motion term, the IoU of the Kalman-predicted box with the detection, fused with the two feature terms;
 * a second association pass (ByteTrack-style): detections between the low and high score thresholds can only
   extend unmatched confirmed tracks, by IoU;

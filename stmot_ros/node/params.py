@@ -55,7 +55,7 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "sync_slop": FieldSpec("Largest stamp difference (s) at which a detection array still pairs with an image.",
                            0.0, 1.0),
     "sync_queue": FieldSpec("Messages buffered per stream while waiting for a partner.", 1, 1000),
-    "class_id": FieldSpec("class_id written into results[0] of every published track."),
+    "class_id": FieldSpec("class_id written into results[0] of every published track (no NUL characters)."),
     "calibrate": FieldSpec("Place tracks in the world and apply the safe distance when camera_info and odom "
                            "are available."),
     "camera_from_tf": FieldSpec("Take the camera mount (height, pitch, offsets) from /tf_static (base_link -> the "
@@ -77,8 +77,8 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "flush_timeout": FieldSpec("With output_lag > 0: seconds without a new frame after which the frames held back "
                                "are published (the stream paused or ended).", 0.01, 60.0),
     "prefault_mb": FieldSpec("Heap memory (MB) written once at start-up and kept, so that the first large images "
-                             "do not wait for fresh memory pages (1080p frames reached the node up to 180 ms late "
-                             "without it); 0: off (start-up only).", 0, PREFAULT_MAX_BYTES >> 20),
+                             "do not wait for fresh memory pages; 0: off (start-up only).", 0,
+                             PREFAULT_MAX_BYTES >> 20),
 }
 
 IMAGE_TRANSPORTS = ("auto", "raw", "compressed")
@@ -143,6 +143,8 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
                           f"{', '.join(IMAGE_TRANSPORTS)}")
     if settings.preset not in PRESETS:
         raise ConfigError(f"parameter preset: {settings.preset!r} is not one of {', '.join(PRESETS)}")
+    if "\x00" in settings.class_id:  # a ROS string ends at NUL: the tracks encoder rejects it
+        raise ConfigError(f"parameter class_id: {settings.class_id!r} contains a NUL character")
     return settings
 
 
@@ -157,3 +159,13 @@ def split_changes(changes: dict[str, Any]) -> tuple[dict[str, Any], dict[str, An
         elif name != "use_sim_time":
             raise ConfigError(f"unknown parameter {name}")
     return node_changes, tracker_changes
+
+
+def apply_changes(settings: NodeSettings, config: TrackerConfig,
+                  changes: dict[str, Any]) -> tuple[NodeSettings, TrackerConfig, list[str]]:
+    """The settings and tracker config after a parameter update ``changes`` (name -> value), and the names of
+    the tracker fields it changes; ConfigError naming the parameter when a value is rejected."""
+    node_changes, tracker_changes = split_changes(changes)
+    new_settings = node_settings({**dataclasses.asdict(settings), **node_changes})
+    new_config = config.replace(**tracker_changes) if tracker_changes else config
+    return new_settings, new_config, sorted(tracker_changes)

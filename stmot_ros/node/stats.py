@@ -50,7 +50,7 @@ class Percentiles:
 
 @dataclass
 class NodeStats:
-    """Everything /diagnostics reports (see :meth:`StmotNode._diagnostics`)."""
+    """The counts and samples /diagnostics reports (see :func:`stmot_ros.node.health.diagnostic_values`)."""
 
     rates: dict[str, RateMeter] = field(default_factory=dict)
     processing_ms: Percentiles = field(default_factory=Percentiles)

@@ -17,7 +17,7 @@ from stmot_ros.replay.errors import ReplayError
 __all__ = ["PlayOptions", "PlayReport", "RecordReport", "Recorder", "ReplayError", "play", "shm_profile_path",
            "use_shm_profile"]
 
-_LAZY = {"PlayOptions": "player", "PlayReport": "player", "play": "player", "Recorder": "recorder",
+_LAZY = {"PlayOptions": "options", "PlayReport": "report", "play": "player", "Recorder": "recorder",
          "RecordReport": "recorder", "use_shm_profile": "fastdds", "shm_profile_path": "fastdds"}
 
 

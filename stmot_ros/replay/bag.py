@@ -10,11 +10,11 @@ project's ROS 2 one (ROS 2 Jazzy + vision_msgs 4.x: e.g. ``visualization_msgs/Ma
 migrated field by field instead (rosbags' ``--dst-typestore`` migration: added fields get their defaults, fields
 ROS 2 lacks are dropped), with a warning. ROS 1 topics get the QoS that ros1_bridge gives them: reliable,
 volatile, keep last 10; latched topics transient local (keeping one message per latched publisher).
-Errors name the bag and the topic.
+Errors name the bag and the topic. :func:`recording_metadata` is what a recording made while playing a bag
+carries of it (its frame clock and sequence, for ``stmot export``).
 """
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -37,9 +37,11 @@ from rosbags.rosbag2 import Reader
 
 from msg_adapters.typestore import ros2_name, ros2_view, typestore, wire_difference
 from stmot_ros.bags.errors import BagError
+from stmot_ros.errors import StmotError
 from stmot_ros.bags.info import STORAGE_NAMES, locate_bag
 from stmot_ros.replay.errors import ReplayError
 from stmot_ros.replay.msgtypes import has_header, message_class
+from stmot_ros.replay.notices import say
 from stmot_ros.replay.qos import DEFAULT_DEPTH, playback_qos
 
 _INFINITE = QosTime(9223372036, 854775807)  # rosbag2's spelling of "not set"
@@ -224,38 +226,76 @@ def played_topics(reader: BagSource | Reader, bag: Path, topics: Sequence[str], 
     by_topic: dict[str, list[Connection]] = {}
     for c in reader.connections:
         by_topic.setdefault(c.topic, []).append(c)
-    wanted = list(dict.fromkeys(topics)) if topics else list(by_topic)
-    if missing := [t for t in wanted if t not in by_topic]:
-        raise ReplayError(f"bag {bag}: no topic {', '.join(missing)} (the bag has {', '.join(sorted(by_topic))})")
-    if unknown := [t for t in remap if t not in wanted]:
-        raise ReplayError(f"bag {bag}: --remap of {', '.join(unknown)}, which is not a played topic "
-                          f"(played: {', '.join(wanted)})")
     result = []
-    for name in wanted:
-        conns = by_topic[name]
-        types = sorted({c.msgtype for c in conns})
-        if len(types) > 1:
-            raise ReplayError(f"bag {bag}, topic {name}: several message types {types}")
+    for name in _selected(by_topic, topics, remap, bag):
         try:
-            cls = message_class(types[0], where=f"bag {bag}, topic {name}")
-        except ReplayError as exc:
+            result.append(_played_topic(reader, bag, name, by_topic[name], remap.get(name, name)))
+        except _UnknownType as exc:
             if not skip_unknown_types:
                 raise ReplayError(f"{exc}; leave the topic out with --topics, or pass --skip-unknown-types") \
                     from None
             if skipped is not None:
                 skipped[name] = str(exc)
-            continue
-        if why := getattr(reader, "migrated", {}).get(types[0]):
-            print(f"stmot replay: warning: bag {bag}, topic {name}: the ROS 1 definition of {types[0]} differs from "
-                  f"ROS 2's ({why}); its messages are migrated field by field (fields ROS 2 adds get their "
-                  f"defaults, fields it lacks are dropped)", file=sys.stderr, flush=True)
-        offered = [q for c in conns for q in getattr(c.ext, "offered_qos_profiles", [])]
-        count = sum(c.msgcount for c in conns)
-        result.append(PlayedTopic(name, remap.get(name, name), types[0], cls,
-                                  playback_qos(name, offered, message_count=count), conns, count, has_header(cls)))
     if not result:
         raise ReplayError(f"bag {bag}: no topic left to play")
     outs = [t.out for t in result]
     if dup := sorted({o for o in outs if outs.count(o) > 1}):
         raise ReplayError(f"bag {bag}: several played topics would be published as {', '.join(dup)}")
     return result
+
+
+def _selected(by_topic: Mapping[str, list[Connection]], topics: Sequence[str], remap: Mapping[str, str],
+              bag: Path) -> list[str]:
+    """The bag topics to play: ``topics`` (each once) or all; errors for topics and remaps the bag lacks."""
+    wanted = list(dict.fromkeys(topics)) if topics else list(by_topic)
+    if missing := [t for t in wanted if t not in by_topic]:
+        raise ReplayError(f"bag {bag}: no topic {', '.join(missing)} (the bag has {', '.join(sorted(by_topic))})")
+    if unknown := [t for t in remap if t not in wanted]:
+        raise ReplayError(f"bag {bag}: --remap of {', '.join(unknown)}, which is not a played topic "
+                          f"(played: {', '.join(wanted)})")
+    return wanted
+
+
+class _UnknownType(ReplayError):
+    """A topic's type has no installed Python message package (``--skip-unknown-types`` leaves it out)."""
+
+
+def _played_topic(reader: BagSource | Reader, bag: Path, name: str, conns: list[Connection], out: str) -> PlayedTopic:
+    """Bag topic ``name`` (its connections ``conns``) as it is played under the name ``out``."""
+    types = sorted({c.msgtype for c in conns})
+    if len(types) > 1:
+        raise ReplayError(f"bag {bag}, topic {name}: several message types {types}")
+    try:
+        cls = message_class(types[0], where=f"bag {bag}, topic {name}")
+    except ReplayError as exc:
+        raise _UnknownType(str(exc)) from None
+    if why := getattr(reader, "migrated", {}).get(types[0]):
+        say(f"warning: bag {bag}, topic {name}: the ROS 1 definition of {types[0]} differs from ROS 2's ({why}); its "
+            f"messages are migrated field by field (fields ROS 2 adds get their defaults, fields it lacks are "
+            f"dropped)")
+    offered = [q for c in conns for q in getattr(c.ext, "offered_qos_profiles", [])]
+    count = sum(c.msgcount for c in conns)
+    return PlayedTopic(name, out, types[0], cls, playback_qos(name, offered, message_count=count), conns, count,
+                       has_header(cls))
+
+
+def recording_metadata(bag: Path) -> dict[str, str]:
+    """The ``custom_data`` of a recording made while playing ``bag``: what ``stmot export`` needs of it, its frame
+    clock (from the bag's ``custom_data``, else its camera_info stamps) and sequence name; a warning and the
+    rest when the bag does not tell."""
+    from stmot_ros.bags.reader import BagReader
+
+    custom = {"stmot.source_bag": str(bag.resolve())}
+    try:
+        with BagReader(bag) as reader:
+            played = reader.custom_data
+            clock = reader.frame_clock()
+    except StmotError as exc:
+        say(f"warning: the recording gets no frame clock (stmot export will need --frame-rate and --start-time): "
+            f"{exc}")
+        return custom
+    custom.update({"stmot.frame_rate": f"{clock.frame_rate:.17g}", "stmot.start_time_ns": str(clock.start_ns),
+                   "stmot.sequence": played.get("stmot.sequence", bag.stem if bag.is_file() else bag.name)})
+    if "stmot.frames" in played:
+        custom["stmot.frames"] = played["stmot.frames"]
+    return custom

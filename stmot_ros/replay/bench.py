@@ -3,6 +3,7 @@
     python -m stmot_ros.replay.bench throughput [--frames 300] [--window 4]   # --rate 0, 640x480 bgr8 images
     python -m stmot_ros.replay.bench latency [--frames 200] [--hz 20]        # 1920x1080 bgr8, with/without SHM
     python -m stmot_ros.replay.bench roundtrip [--frames 600]                # the floor under lockstep
+    python -m stmot_ros.replay.bench lockstep-wait [--frames 1200] [--rounds 12]  # the player's output wait
 
 * ``throughput`` writes a bag of ``--frames`` 640x480 bgr8 ``sensor_msgs/Image`` messages, starts a subscriber
   process (raw, reliable, keep last 10, which only counts), and plays the bag with ``stmot replay --rate 0
@@ -18,6 +19,8 @@
   array straight back, and the next pair goes out when it is received (spun in this process's main thread, no
   hand-over between threads); p10 / p50 / p90 of the round trip in us over ``--frames`` (the first 50 left
   out). It is the least ROS transport can add to a lockstep frame; ``benchmarks/node_latency.py`` compares.
+* ``lockstep-wait`` is the same round trip with the player's wait for the output against the wait it replaced,
+  interleaved (:mod:`stmot_ros.replay.bench_wait`).
 
 Both use ``ROS_DOMAIN_ID`` from ``--domain`` (default 42) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 """
@@ -179,7 +182,8 @@ def latency(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _echo(args: argparse.Namespace) -> int:
-    """Child of ``roundtrip``: send each /rt/dets message back on /rt/out."""
+    """Child of ``roundtrip``: send each /rt/dets message back on /rt/out (after ``--work-ms`` of busy CPU work,
+    standing in for a node's per-frame work)."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CompressedImage
@@ -190,7 +194,15 @@ def _echo(args: argparse.Namespace) -> int:
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     out = node.create_publisher(Detection2DArray, "/rt/out", qos)
     node.create_subscription(CompressedImage, "/rt/image", lambda raw: None, qos, raw=True)
-    node.create_subscription(Detection2DArray, "/rt/dets", out.publish, qos, raw=True)
+    work_s = args.work_ms / 1e3
+
+    def answer(raw: bytes) -> None:
+        until = time.perf_counter() + work_s
+        while time.perf_counter() < until:
+            pass
+        out.publish(raw)
+
+    node.create_subscription(Detection2DArray, "/rt/dets", answer if work_s > 0 else out.publish, qos, raw=True)
     print("ready", flush=True)
     from rclpy.executors import ExternalShutdownException
     deadline = time.monotonic() + args.timeout
@@ -272,11 +284,18 @@ def main(argv: list[str] | None = None) -> int:
     sub.choices["throughput"].add_argument("--window", type=int, default=4)
     sub.choices["throughput"].add_argument("--no-profile", action="store_true")
     sub.choices["latency"].add_argument("--hz", type=float, default=20.0)
+    s = sub.add_parser("lockstep-wait")
+    s.add_argument("--frames", type=int, default=1200)
+    s.add_argument("--rounds", type=int, default=12)
+    s.add_argument("--work-ms", type=float, default=0.0)
+    s.add_argument("--domain", type=int, default=42)
+    s.add_argument("--timeout", type=float, default=300.0)
     s = sub.add_parser(SUB)
     s.add_argument("--count", type=int, required=True)
     s.add_argument("--timeout", type=float, default=300.0)
     s = sub.add_parser("_echo")
     s.add_argument("--timeout", type=float, default=300.0)
+    s.add_argument("--work-ms", type=float, default=0.0)
     s = sub.add_parser("_pub")
     s.add_argument("--count", type=int, required=True)
     s.add_argument("--hz", type=float, default=20.0)
@@ -287,6 +306,10 @@ def main(argv: list[str] | None = None) -> int:
         return _publisher(args)
     if args.what == "_echo":
         return _echo(args)
+    if args.what == "lockstep-wait":
+        from stmot_ros.replay.bench_wait import lockstep_wait
+        print(json.dumps(lockstep_wait(args), indent=2))
+        return 0
     result = {"throughput": throughput, "latency": latency, "roundtrip": roundtrip}[args.what](args)
     print(json.dumps(result, indent=2))
     return 0

@@ -1,4 +1,4 @@
-"""Error type of the bag player and recorder (``stmot replay``)."""
+"""Error types of the bag player and recorder (``stmot replay``)."""
 from __future__ import annotations
 
 from stmot_ros.errors import StmotError
@@ -6,3 +6,9 @@ from stmot_ros.errors import StmotError
 
 class ReplayError(StmotError):
     """A bag cannot be played or recorded; the message names the bag and, where it applies, the topic."""
+
+
+class Stopped(Exception):
+    """The playback's stop event was set while the player waited (SIGINT, SIGTERM, a caller's ``stop``).
+
+    Not an error: the waits raise it, the player catches it once and reports the playback as interrupted."""

@@ -2,16 +2,16 @@
 
 Fast DDS moves a message between processes on one machine through shared memory (SHM). With the default SHM
 segment of 512 KB, a message larger than the segment (any camera image above 512 KB, e.g. 640x480 bgr8 = 900 KB)
-stalls while the segment drains: ~14 ms publish-to-receive for 640x480 and ~44 ms for 1920x1080 bgr8 on the
-project machine. ``config/fastdds_shm.xml`` sets a default participant profile with a 64 MB SHM segment, which
-brings these to ~3 ms and ~14 ms (figures in the replay report, ``python -m stmot_ros.replay.bench``).
+stalls while the segment drains. ``config/fastdds_shm.xml`` sets a default participant profile with a 64 MB SHM
+segment, which holds a 1920x1080 bgr8 image at once (``python -m stmot_ros.replay.bench latency`` compares the
+two).
 
 It is used only when the user has not chosen a profile file: :func:`use_shm_profile` sets
 ``FASTRTPS_DEFAULT_PROFILES_FILE`` when neither it nor ``FASTDDS_DEFAULT_PROFILES_FILE`` is set. Fast DDS reads
 the variable when the process creates its first DDS participant (``rclpy.init``), so call it before that.
 The profile keeps the UDPv4 transport (discovery and other hosts) and works with every
 ``ROS_AUTOMATIC_DISCOVERY_RANGE``: with ``LOCALHOST`` rmw_fastrtps adds its own localhost transports beside the
-profile's, and the profile's larger segment still carries the data (measured, see the report).
+profile's, and the profile's larger segment still carries the data.
 """
 from __future__ import annotations
 

@@ -5,17 +5,15 @@ records. :func:`consumer_inputs` gives the played topics each consumer subscribe
 for exactly those subscriptions (not for ``/ground_truth``, which nobody reads) and can say which topics of the
 bag a node does not listen to. :func:`read_parameter` reads one parameter of a consumer through its
 ``get_parameters`` service (``output_lag`` of stmot_node: the frames it holds back, which lockstep must publish
-ahead), and :class:`WaitNotice` prints one line when a wait lasts more than a second.
+ahead). The waits built on these look-ups are in :mod:`stmot_ros.replay.matching`.
 """
 from __future__ import annotations
 
-import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-NOTICE_AFTER_S = 1.0  # a wait longer than this says what it waits for, once
 UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose node the graph does not know yet
 
 
@@ -88,20 +86,3 @@ def read_parameter(node: Any, other: GraphNode, name: str, timeout_s: float) -> 
         return parameter_value_to_python(values[0])
     finally:
         node.destroy_client(client)
-
-
-class WaitNotice:
-    """Prints ``stmot replay: waiting for WHAT`` on stderr, once, when a wait has lasted ``after`` seconds.
-
-    ``what`` is a string or a function giving it (evaluated only when the line is printed)."""
-
-    def __init__(self, what: str | Callable[[], str], after: float = NOTICE_AFTER_S) -> None:
-        self._what = what
-        self._due = time.monotonic() + after
-        self.said = False
-
-    def tick(self) -> None:
-        if not self.said and time.monotonic() >= self._due:
-            self.said = True
-            what = self._what() if callable(self._what) else self._what
-            print(f"stmot replay: waiting for {what}", file=sys.stderr, flush=True)

@@ -40,36 +40,44 @@ def _qos_time(d: Duration) -> QosTime:
 
 def playback_qos(topic: str, offered: Sequence[Qos], *, message_count: int = 0) -> QoSProfile:
     """One publisher profile for ``topic`` from the profiles its recorded publishers offered (see module doc)."""
-    if offered:
-        reliable = all(q.reliability in (QosReliability.RELIABLE, QosReliability.SYSTEM_DEFAULT,
-                                         QosReliability.UNKNOWN, QosReliability.BEST_AVAILABLE)
-                       for q in offered)
-        transient = all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
-        keep_all = any(q.history == QosHistory.KEEP_ALL for q in offered)
-        depth = max((q.depth for q in offered if q.depth > 0), default=DEFAULT_DEPTH)
-    else:
-        reliable, transient, keep_all, depth = True, False, False, DEFAULT_DEPTH
-    profile = QoSProfile(
-        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+    profile = _folded(offered)
     if offered:  # deadline / lifespan / liveliness: the first recorded publisher's, when set
-        first = offered[0]
-        if (d := _duration(first.deadline)) is not None:
-            profile.deadline = d
-        if (d := _duration(first.lifespan)) is not None:
-            profile.lifespan = d
-        if first.liveliness == QosLiveliness.MANUAL_BY_TOPIC:
-            profile.liveliness = LivelinessPolicy.MANUAL_BY_TOPIC
-        if (d := _duration(first.liveliness_lease_duration)) is not None:
-            profile.liveliness_lease_duration = d
+        _copy_times(offered[0], profile)
     if topic == TF_STATIC:
         profile.durability = DurabilityPolicy.TRANSIENT_LOCAL
         profile.reliability = ReliabilityPolicy.RELIABLE
         profile.history = HistoryPolicy.KEEP_LAST
         profile.depth = max(profile.depth, message_count, 1)
     return profile
+
+
+def _folded(offered: Sequence[Qos]) -> QoSProfile:
+    """Reliable / transient local only when every offered profile is, keep all when any is, the largest depth;
+    the ROS default for none."""
+    if not offered:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    reliable = all(q.reliability in (QosReliability.RELIABLE, QosReliability.SYSTEM_DEFAULT, QosReliability.UNKNOWN,
+                                     QosReliability.BEST_AVAILABLE) for q in offered)
+    transient = all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
+    keep_all = any(q.history == QosHistory.KEEP_ALL for q in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
+        depth=max((q.depth for q in offered if q.depth > 0), default=DEFAULT_DEPTH),
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def _copy_times(first: Qos, profile: QoSProfile) -> None:
+    """Deadline, lifespan and liveliness of ``first`` into ``profile``, where set."""
+    if (d := _duration(first.deadline)) is not None:
+        profile.deadline = d
+    if (d := _duration(first.lifespan)) is not None:
+        profile.lifespan = d
+    if first.liveliness == QosLiveliness.MANUAL_BY_TOPIC:
+        profile.liveliness = LivelinessPolicy.MANUAL_BY_TOPIC
+    if (d := _duration(first.liveliness_lease_duration)) is not None:
+        profile.liveliness_lease_duration = d
 
 
 def lossless(profile: QoSProfile, window: int) -> QoSProfile:

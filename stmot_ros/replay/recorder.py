@@ -167,7 +167,7 @@ class Recorder:
         return self._session.node
 
     def _discover(self, topic: str, deadline: float) -> list[Any]:
-        from stmot_ros.replay.graph import WaitNotice
+        from stmot_ros.replay.notices import WaitNotice
 
         notice = WaitNotice(f"a publisher of {topic} to record (on ROS_DOMAIN_ID "
                             f"{self.node.context.get_domain_id()})")
@@ -181,27 +181,7 @@ class Recorder:
     def _subscribe_all(self) -> None:
         deadline = time.monotonic() + self.discovery_timeout
         for name in self.topics:
-            infos = self._discover(name, deadline) if name not in self._types else \
-                self.node.get_publishers_info_by_topic(name)
-            msgtype = self._types.get(name) or (infos[0].topic_type if infos else None)
-            if msgtype is None:
-                raise ReplayError(f"record: no publisher of topic {name} appeared within "
-                                  f"{self.discovery_timeout:.1f} s, so its type is unknown (give it with "
-                                  f"types={{'{name}': 'pkg/msg/Type'}})")
-            if other := sorted({i.topic_type for i in infos} - {msgtype}):
-                raise ReplayError(f"record: topic {name} has publishers of types {[msgtype, *other]}")
-            if msgtype not in self._store.fielddefs:
-                raise ReplayError(f"record: topic {name}: type {msgtype} is not in the project typestore "
-                                  f"(msg_adapters.typestore), so its schema cannot be embedded in the bag")
-            cls = message_class(msgtype, where=f"record: topic {name}")
-            t = _Topic(name, msgtype, cls, has_header(cls), publishers=len(infos))
-            offered = [i.qos_profile for i in infos]
-            t.connection = self._writer.add_connection(
-                name, msgtype, typestore=self._store, serialization_format="cdr",
-                offered_qos_profiles=[recorded_qos(q) for q in offered])
-            t.subscription = self.node.create_subscription(
-                cls, name, self._callback(t), subscription_qos(offered, self.depth), raw=True)
-            self._topics[name] = t
+            self._topics[name] = self._subscribe(name, deadline)
         for t in self._topics.values():  # every discovered publisher matched before the caller goes on
             while t.subscription.get_publisher_count() < t.publishers:
                 if time.monotonic() >= deadline:
@@ -209,6 +189,30 @@ class Recorder:
                                       f"{t.publishers} publishers matched within {self.discovery_timeout:.1f} s "
                                       f"(incompatible QoS?)")
                 time.sleep(POLL)
+
+    def _subscribe(self, name: str, deadline: float) -> _Topic:
+        """The bag connection and the raw subscription of topic ``name``, with the type and QoS its publishers
+        announce (waiting for one until ``deadline`` unless its type is given)."""
+        infos = self._discover(name, deadline) if name not in self._types else \
+            self.node.get_publishers_info_by_topic(name)
+        msgtype = self._types.get(name) or (infos[0].topic_type if infos else None)
+        if msgtype is None:
+            raise ReplayError(f"record: no publisher of topic {name} appeared within {self.discovery_timeout:.1f} s, "
+                              f"so its type is unknown (give it with types={{'{name}': 'pkg/msg/Type'}})")
+        if other := sorted({i.topic_type for i in infos} - {msgtype}):
+            raise ReplayError(f"record: topic {name} has publishers of types {[msgtype, *other]}")
+        if msgtype not in self._store.fielddefs:
+            raise ReplayError(f"record: topic {name}: type {msgtype} is not in the project typestore "
+                              f"(msg_adapters.typestore), so its schema cannot be embedded in the bag")
+        cls = message_class(msgtype, where=f"record: topic {name}")
+        t = _Topic(name, msgtype, cls, has_header(cls), publishers=len(infos))
+        offered = [i.qos_profile for i in infos]
+        t.connection = self._writer.add_connection(
+            name, msgtype, typestore=self._store, serialization_format="cdr",
+            offered_qos_profiles=[recorded_qos(q) for q in offered])
+        t.subscription = self.node.create_subscription(
+            cls, name, self._callback(t), subscription_qos(offered, self.depth), raw=True)
+        return t
 
     def _callback(self, t: _Topic) -> Any:
         use_header = self.log_time == "header" and t.header

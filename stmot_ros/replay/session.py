@@ -49,7 +49,7 @@ class RosSession:
             try:
                 rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
                 # no parameter services: nothing sets a player's parameters, and their 7 services would be rebuilt
-                # into the executor's wait set on every wake-up (60 us of each lockstep frame's turnaround)
+                # into the spin thread's wait set on every wake-up, which competes with the frames for the GIL
                 self.node = rclpy.create_node(self._name, context=self._context, start_parameter_services=False)
             except Exception as exc:
                 self._context.try_shutdown()

@@ -34,10 +34,12 @@ import numpy as np
 
 from msg_adapters import cdr
 from msg_adapters.camera import CameraCalibration, camera_info
+from msg_adapters.common import NS_PER_S
 from msg_adapters.factory import RosbagsFactory
 from msg_adapters.geometry import optical_mount_rotation, quaternion_from_matrix, tf_message, transform_stamped
 from stmot_ros import __version__
 from stmot_ros.bags import topics as T
+from stmot_ros.bags.conversion import frame_stamp_ns
 from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.writer import BagWriter
 from stmot_ros.core.calibration import CameraModel
@@ -46,7 +48,7 @@ from stmot_ros.synth.appearance import TextureBank
 from stmot_ros.synth.detector import DetectorSim
 from stmot_ros.synth.errors import SynthError
 from stmot_ros.synth.frame import FrameBuilder
-from stmot_ros.synth.odometry import NS, simulate_odometry
+from stmot_ros.synth.odometry import simulate_odometry
 from stmot_ros.synth.options import SynthOptions
 from stmot_ros.synth.output import MotFolder, check_targets, encode_detections, encode_odometry, frame_json
 from stmot_ros.synth.render import Renderer
@@ -79,7 +81,8 @@ def camera_model(o: SynthOptions) -> CameraModel:
 
 
 def frame_stamps(o: SynthOptions) -> list[int]:
-    return [o.start_ns + round(k * 1e9 / o.fps) for k in range(o.frames)]
+    """Header stamps (ns) of frames 1..frames, on the clock of ``stmot convert`` (:func:`frame_stamp_ns`)."""
+    return [frame_stamp_ns(o.start_ns, k, o.fps) for k in range(1, o.frames + 1)]
 
 
 def _rngs(seed: int) -> tuple[np.random.Generator, ...]:
@@ -126,7 +129,7 @@ def generate(options: SynthOptions, output: Path | str, *, overwrite: bool = Fal
             gt_rows, det_rows = _write(o, writer, mot, builder, detector, odom, stamps, cam, calib, on_frame)
             writer.set_custom_data(_custom_data(o, cam))
             counts = writer.counts
-            odom_t = (odom.stamps_ns - o.start_ns) / NS
+            odom_t = (odom.stamps_ns - o.start_ns) / NS_PER_S
             mot.finish(o.name, o.fps, o.frames, o.width, o.height, np.column_stack([odom_t, odom.written]), calib)
         mot.publish(overwrite)
     except BagError as e:
@@ -181,7 +184,7 @@ def _write(o: SynthOptions, writer: BagWriter, mot: MotFolder, builder: FrameBui
     tf = transform_stamped(f, first, T.FRAME_BASE, T.FRAME_CAMERA, (cam.mount_x, cam.mount_y, cam.mount_height), mount)
     writer.write_message(c_tf, first, tf_message(f, [tf]))
     info_cdr = bytes(writer.store.serialize_cdr(camera_info(f, stamps[0], T.FRAME_CAMERA, calib), c_info.msgtype))
-    latency = round(o.det_latency * NS)
+    latency = round(o.det_latency * NS_PER_S)
 
     events: list[tuple[int, int, int]] = [(int(s), 1, j) for j, s in enumerate(odom.stamps_ns.tolist())]
     events += [(s, 2, k) for k, s in enumerate(stamps)]
@@ -197,7 +200,7 @@ def _write(o: SynthOptions, writer: BagWriter, mot: MotFolder, builder: FrameBui
             continue
         stamp = stamps[k]
         if kind == 2:
-            image, truth = builder.build(k + 1, stamp, (stamp - o.start_ns) / NS)
+            image, truth = builder.build(k + 1, stamp, (stamp - o.start_ns) / NS_PER_S)
             dets = detector.step(truth)
             items: list = [(c_info, cdr.restamp(info_cdr, stamp))]
             if c_img is not None and image is not None:

@@ -2,7 +2,7 @@
 
 The odometry clock runs at ``odom_rate`` Hz with phase ``odom_offset`` s against the frame clock (so its
 stamps fall between image stamps), from at least 0.5 s before frame 1 to past the last frame's detections.
-Stamps are integer ns; the true pose is evaluated at exactly ``(stamp - start_ns) / 1e9`` s.
+Stamps are integer ns; the true pose is evaluated at exactly ``(stamp - start_ns) / NS_PER_S`` s.
 
 Written pose = true pose + drift + white noise: per axis a random walk of ``odom_pos_drift`` m/sqrt(s) plus
 white noise of ``odom_pos_noise`` m; yaw a random walk of ``odom_yaw_drift`` rad/sqrt(s) plus
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msg_adapters.common import NS_PER_S
 from stmot_ros.synth.options import SynthOptions
 from stmot_ros.synth.scene import Scene
 
-NS = 1_000_000_000
 LEAD = 0.5  # s of odometry before frame 1
 
 
@@ -46,8 +46,8 @@ def simulate_odometry(scene: Scene, o: SynthOptions, rng: np.random.Generator) -
     t_last = scene.t_end + o.det_latency + 2.0 / rate + 0.05
     j1 = math.ceil((t_last - offset) * rate)
     t_nominal = offset + np.arange(j0, j1 + 1) / rate
-    stamps = o.start_ns + np.round(t_nominal * NS).astype(np.int64)
-    t = (stamps - o.start_ns) / NS
+    stamps = o.start_ns + np.round(t_nominal * NS_PER_S).astype(np.int64)
+    t = (stamps - o.start_ns) / NS_PER_S
     x, y, yaw = scene.ego.pose(t)
     v, w = scene.ego.twist(t)
     m = len(t)

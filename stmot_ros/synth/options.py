@@ -18,9 +18,9 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+from msg_adapters.common import NS_PER_S
+from stmot_ros.bags.conversion import DEFAULT_START_NS  # frame 1 at 2015-01-01T00:00:00Z, as stmot convert
 from stmot_ros.synth.errors import SynthError
-
-DEFAULT_START_NS = 1_420_070_400 * 1_000_000_000  # 2015-01-01T00:00:00Z, as stmot convert
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ def validate(o: SynthOptions) -> None:
             raise SynthError(f"synth option {f.name}={v!r}: must be in [{lo:g}, {hi:g}]")
     if o.seed < 0:
         raise SynthError(f"synth option seed={o.seed}: must be >= 0")
-    if not 0 <= o.start_ns < 2**31 * 1_000_000_000 - round(o.duration * 1e9) - 10**10:
+    if not 0 <= o.start_ns < 2**31 * NS_PER_S - round(o.duration * NS_PER_S) - 10 * NS_PER_S:
         raise SynthError(f"synth option start_ns={o.start_ns}: must leave the whole run inside ROS time")
     for lo, hi in (("speed_min", "speed_max"), ("straight_min", "straight_max"), ("curve_min_deg", "curve_max_deg"),
                    ("det_vis_min", "det_vis_full")):

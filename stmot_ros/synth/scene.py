@@ -190,7 +190,7 @@ def build_scene(o: SynthOptions, rng: np.random.Generator) -> Scene:
     # lead car: a gap of 18-40 m (plus the options' offset and swing) that breathes slowly
     if rng.random() < o.lead_car:
         g0, ga = float(rng.uniform(24.0, 32.0)), float(rng.uniform(3.0, 8.0))
-        g0, ga = g0 + o.lead_gap_offset, ga + o.lead_gap_swing  # (draws unchanged: same scene for the defaults)
+        g0, ga = g0 + o.lead_gap_offset, ga + o.lead_gap_swing  # added after the draws: no other draw moves
         w, p = 2 * math.pi / float(rng.uniform(10.0, 30.0)), float(rng.uniform(0, 2 * math.pi))
         accept(CAR, _car_size(rng), grid, ego.s(grid) + g0 + ga * np.sin(w * grid + p), np.zeros_like(grid))
     # oncoming cars: meet the ego at uniform times

@@ -99,6 +99,25 @@ def test_corrupt_pixels_are_caught_when_decoding(make_seq: SeqFactory, tmp_path:
         convert_sequence(seq, tmp_path / "out", ConvertOptions(verify_images=True))
 
 
+def test_image_that_changes_size_while_read(make_seq: SeqFactory, tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """The file holds more than fstat said (it grew, or is not a regular file): the frame is bad."""
+    seq = make_seq()
+    real = os.fstat
+    target = os.stat(seq / "img1" / "000003.jpg")
+
+    def stale(fd: int) -> os.stat_result:
+        st = real(fd)
+        if (st.st_dev, st.st_ino) != (target.st_dev, target.st_ino):
+            return st
+        return os.stat_result((*st[:6], st.st_size - 10, *st[7:]))
+
+    monkeypatch.setattr(os, "fstat", stale)
+    with pytest.raises(BagError, match=r"frame 3: .*000003\.jpg: image file changed size while being read"):
+        convert_sequence(seq, tmp_path / "out")
+    no_bag_left(tmp_path / "out")
+
+
 @pytest.mark.parametrize("kind", ["det", "gt"])
 @pytest.mark.parametrize("row, message", [
     ("3,-1,1,2,abc,4,0.5", r"column 5 value 'abc' is not a number"),

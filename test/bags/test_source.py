@@ -1,13 +1,12 @@
 """Image header checks and strict / tolerant opening of sequences."""
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 import pytest
 
 from stmot_ros.bags import BagError
-from stmot_ros.bags.source import HeadersBeyond, compressed_format, image_size, open_source
+from stmot_ros.bags.source import compressed_format, image_size, open_source
 
 from .conftest import SeqFactory
 
@@ -18,14 +17,18 @@ def encoded(ext: str, w: int = 37, h: int = 21) -> bytes:
     return buf.tobytes()
 
 
-def test_image_size_reads_headers_only() -> None:
+def test_image_size_reads_headers_and_checks_the_end() -> None:
     jpg, png = encoded(".jpg"), encoded(".png")
     assert image_size(jpg, "jpeg") == (37, 21) and image_size(png, "png") == (37, 21)
-    assert image_size(jpg[:400], "jpeg", jpg[-16:]) == (37, 21)  # head and tail are enough
-    with pytest.raises(HeadersBeyond):
-        image_size(jpg[:30], "jpeg", jpg[-16:])
-    with pytest.raises(ValueError, match="truncated JPEG"):
+    assert image_size(memoryview(jpg), "jpeg") == (37, 21)
+    progressive = cv2.imencode(".jpg", np.full((21, 37, 3), 9, np.uint8), [cv2.IMWRITE_JPEG_PROGRESSIVE, 1])[1]
+    assert image_size(progressive.tobytes(), "jpeg") == (37, 21)  # SOF2
+    with pytest.raises(ValueError, match="truncated JPEG .ends inside its headers"):
+        image_size(jpg[:30], "jpeg")
+    with pytest.raises(ValueError, match="truncated JPEG .no end-of-image"):
         image_size(jpg[:-10], "jpeg")
+    with pytest.raises(ValueError, match="corrupt JPEG .bad marker at byte 2"):
+        image_size(jpg[:2] + bytes(50) + jpg[52:], "jpeg")
     with pytest.raises(ValueError, match="not a JPEG"):
         image_size(png, "jpeg")
     with pytest.raises(ValueError, match="truncated PNG"):

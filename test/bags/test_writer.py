@@ -1,20 +1,20 @@
-"""BagWriter: atomic publication, rosbag2 Jazzy metadata, and MCAP chunks identical to rosbags' own."""
+"""BagWriter: atomic publication, rosbag2 Jazzy metadata, and an MCAP file that the mcap reader validates."""
 from __future__ import annotations
 
-import errno
-import os
+import io
+import zlib
 from pathlib import Path
 
 import pytest
 import yaml
+from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import CRCValidationError, StreamReader
 from rosbags.highlevel import AnyReader
-from rosbags.rosbag2.enums import CompressionMode
-from rosbags.rosbag2.storage_mcap import McapWriter
 
 from msg_adapters.typestore import typestore
-from stmot_ros.bags import BagError, BagWriter, FileSlice
+from stmot_ros.bags import BagError, BagWriter
 from stmot_ros.bags import topics as T
-from stmot_ros.bags import mcap_storage as W
 from stmot_ros.bags import writer as bag_writer
 
 TIME = "builtin_interfaces/msg/Time"
@@ -64,42 +64,18 @@ def test_keyboard_interrupt_leaves_the_old_bag(tmp_path: Path) -> None:
     assert only(tmp_path) == ["b"] and (tmp_path / "b" / "b.mcap").read_bytes() == before
 
 
-def test_disk_error_is_a_bag_error_and_cleans_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    def full(fd: int, part: FileSlice) -> None:
-        os.close(part.fd)
-        raise OSError(errno.ENOSPC, "No space left on device")
-
-    monkeypatch.setattr(W, "_send", full)
-    src = tmp_path / "img.jpg"
-    src.write_bytes(b"x" * (2 << 20))
-    with pytest.raises(BagError, match="cannot write: .*No space left"):
+@pytest.mark.parametrize("size, stage", [(2 << 20, "cannot write"), (100, "cannot finish bag")])
+def test_disk_error_is_a_bag_error_and_cleans_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, size: int,
+                                                 stage: str) -> None:
+    """A full disk (writes to /dev/full fail with ENOSPC): while writing a chunk, or when finishing the file."""
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full on this system")
+    monkeypatch.setattr(bag_writer, "_open_output", lambda path: open("/dev/full", "wb"))  # noqa: SIM115
+    with pytest.raises(BagError, match=f"{stage}: .*No space left"):
         with BagWriter(tmp_path / "out" / "b") as w:
             c = w.add_topic("/t", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS)
-            fd = os.open(src, os.O_RDONLY)
-            w.write(c, 1, [b"prefix", FileSlice(fd, 0, src.stat().st_size, str(src))])
+            w.write(c, 1, [b"prefix", b"x" * size])
     assert only(tmp_path / "out") == []
-
-
-def test_file_slice_that_shrank(tmp_path: Path) -> None:
-    src = tmp_path / "img.jpg"
-    src.write_bytes(b"y" * 1000)
-    with pytest.raises(BagError, match=r"img\.jpg: file shrank"):
-        with BagWriter(tmp_path / "out" / "b") as w:
-            c = w.add_topic("/t", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS)
-            w.write(c, 1, [FileSlice(os.open(src, os.O_RDONLY), 0, 5000, str(src))])
-    assert only(tmp_path / "out") == []
-
-
-def test_descriptors_of_unwritten_slices_are_closed_on_abort(tmp_path: Path) -> None:
-    src = tmp_path / "img.jpg"
-    src.write_bytes(b"z" * 100)
-    fd = os.open(src, os.O_RDONLY)
-    with pytest.raises(RuntimeError):
-        with BagWriter(tmp_path / "b") as w:
-            w.write(w.add_topic("/t", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS), 1, [FileSlice(fd, 0, 100)])
-            raise RuntimeError
-    with pytest.raises(OSError):
-        os.fstat(fd)
 
 
 def test_metadata_yaml_is_what_metadata_returns(tmp_path: Path) -> None:
@@ -140,50 +116,45 @@ def test_misuse_is_reported(tmp_path: Path) -> None:
     assert only(tmp_path) == ["c"]
 
 
-class _RosbagsChunks(W._McapStorage):
-    """rosbags' own write and close_chunk, with our channel metadata: the reference for the chunk bytes."""
-
-    used = False
-
-    def __init__(self, path: Path, compression: CompressionMode) -> None:
-        McapWriter.__init__(self, path, compression)
-        _RosbagsChunks.used = True
-
-    close_chunk = McapWriter.close_chunk  # type: ignore[assignment]
-
-    def write_many(self, timestamp: int, items: list) -> int:  # type: ignore[override]
-        total = 0
-        for conn, data in items:
-            raw = data if isinstance(data, bytes) else b"".join(bytes(p) for p in data)
-            McapWriter.write(self, conn, timestamp, raw)
-            total += len(raw)
-        return total
-
-    def abort(self) -> None:
-        McapWriter.abort(self)
+def write_bag(path: Path, sizes: list[int]) -> bytes:
+    """A bag of two topics, a Time and a CompressedImage (given as parts) per step; its MCAP bytes."""
+    with BagWriter(path) as w:
+        img = w.add_topic("/img", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS)
+        t = w.add_topic("/t", TIME, T.STREAM_QOS)
+        for i, n in enumerate(sizes):
+            w.write_many(1000 + i, [(t, time_cdr(i)), (img, [b"head", bytes([i % 251]) * n])])
+    return (path / f"{path.name}.mcap").read_bytes()
 
 
 @pytest.mark.parametrize("sizes", [[10], [300_000] * 9, [70_000, 5, 1_200_000, 17, 3]])
-def test_chunks_are_byte_identical_to_rosbags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                              sizes: list[int]) -> None:
-    files = []
+def test_mcap_file_validates_and_holds_the_messages(tmp_path: Path, sizes: list[int]) -> None:
+    data = write_bag(tmp_path / "a" / "bag", sizes)
+    assert data == write_bag(tmp_path / "b" / "bag", sizes)  # deterministic
+    reader = make_reader(io.BytesIO(data), validate_crcs=True)
+    header, summary = reader.get_header(), reader.get_summary()
+    assert header.profile == "ros2" and header.library.startswith("mcap-python/")
+    assert summary is not None and summary.statistics.message_count == 2 * len(sizes)
+    chunks = [r for r in StreamReader(io.BytesIO(data), emit_chunks=True).records if isinstance(r, Chunk)]
+    assert len(chunks) == len(summary.chunk_indexes) >= sum(sizes) // bag_writer.CHUNK_BYTES
+    assert all(c.compression == "" and c.uncompressed_crc == zlib.crc32(c.data) for c in chunks)
+    store = typestore()
+    for ch in summary.channels.values():
+        schema = summary.schemas[ch.schema_id]
+        assert (ch.message_encoding, schema.encoding) == ("cdr", "ros2msg")
+        assert ch.metadata["topic_type_hash"] == store.hash_rihs01(schema.name)
+        assert yaml.safe_load(ch.metadata["offered_qos_profiles"])[0]["depth"] == 10
+    got = [(ch.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, ch, m in reader.iter_messages()]
+    want = []
     for i, n in enumerate(sizes):
-        f = tmp_path / f"f{i}"
-        f.write_bytes(bytes([i % 251]) * n)
-        files.append(f)
+        want += [("/t", 1000 + i, 1000 + i, 0, time_cdr(i)), ("/img", 1000 + i, 1000 + i, 0,
+                                                           b"head" + bytes([i % 251]) * n)]
+    assert got == want
+    assert [(m.name, m.metadata) for m in reader.iter_metadata()] == [("rosbag2", {"ROS_DISTRO": "jazzy"})]
 
-    def write(name: str, use_slices: bool) -> bytes:
-        with BagWriter(tmp_path / name / "bag") as w:
-            img = w.add_topic("/img", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS)
-            t = w.add_topic("/t", TIME, T.STREAM_QOS)
-            for i, f in enumerate(files):
-                data = f.read_bytes()
-                part = FileSlice(os.open(f, os.O_RDONLY), 0, len(data)) if use_slices else data
-                w.write_many(1000 + i, [(t, time_cdr(i)), (img, [b"head", part])])
-        return (tmp_path / name / "bag" / "bag.mcap").read_bytes()
 
-    ours = write("ours", True)
-    monkeypatch.setattr(bag_writer, "_McapStorage", _RosbagsChunks)
-    reference = write("ref", False)
-    assert ours == reference
-    assert _RosbagsChunks.used  # the reference really went through rosbags' code
+def test_chunk_crcs_are_checked(tmp_path: Path) -> None:
+    data = bytearray(write_bag(tmp_path / "bag", [50_000]))
+    at = data.index(bytes(1000))  # inside the image's bytes, within the chunk
+    data[at + 500] ^= 0xFF
+    with pytest.raises(CRCValidationError):
+        list(make_reader(io.BytesIO(bytes(data)), validate_crcs=True).iter_messages())

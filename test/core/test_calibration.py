@@ -267,3 +267,20 @@ def test_crossing_errors_and_endpoints() -> None:
         interpolate_crossing(0.0, (30.0, 0.0), 1.0, (28.0, 0.0), ego, ego, 25.0)
     with pytest.raises(CalibrationError):
         interpolate_crossing(1.0, (30.0, 0.0), 1.0, (20.0, 0.0), ego, ego, 25.0)
+
+
+def test_pose_buffer_keeps_the_last_max_age_seconds() -> None:
+    """With ``max_age`` (the node's odom_buffer) the buffer holds the samples at most that old beside the newest;
+    a changed max_age applies from the next sample on."""
+    buf = PoseBuffer(maxlen=10_000, max_age=2.0)
+    for k in range(101):                       # 10 s at 10 Hz
+        buf.add(EgoPose(k / 10, float(k), 0.0, 0.0))
+    assert buf.span == (8.0, 10.0) and len(buf) == 21
+    with pytest.raises(CalibrationError, match="outside the pose span"):
+        buf.at(7.5)                            # dropped: more than 2 s before the newest
+    assert buf.at(8.05).x == pytest.approx(80.5)
+    buf.max_age = 0.5
+    buf.add(EgoPose(10.1, 101.0, 0.0, 0.0))
+    assert buf.span == (9.6, 10.1) and [p.x for p in buf.poses()] == [96.0, 97.0, 98.0, 99.0, 100.0, 101.0]
+    with pytest.raises(CalibrationError, match="must be > 0"):
+        PoseBuffer(max_age=0.0)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import cv2
@@ -268,26 +267,3 @@ def test_real_motion_between_consecutive_adl_frames(mot15: Path) -> None:
     mag = np.hypot(flow[..., 0], flow[..., 1])
     assert np.isfinite(flow).all()
     assert np.mean(mag > 0.1) > 0.01  # some part of the scene moves by > 0.1 grid px (1.2 full-res px)
-
-
-def test_timing_report(mot15: Path) -> None:
-    """Not an assertion: prints median ms of grey + Horn-Schunck + FlowField + hof(20 boxes) (run with -s)."""
-    rng = np.random.default_rng(7)
-    for seq in ("TUD-Campus", "ADL-Rundle-6"):
-        a, b = _frame(mot15, seq, 1), _frame(mot15, seq, 2)
-        h, w = a.shape[:2]
-        boxes = np.column_stack(
-            [rng.uniform(0, w - 100, 20), rng.uniform(0, h - 200, 20), rng.uniform(20, 100, 20),
-             rng.uniform(50, 200, 20)]
-        )
-        prev_grey = to_flow_grey(a, 160)
-        prev_flow = None
-        times = []
-        for _ in range(30):
-            t0 = time.perf_counter()
-            grey = to_flow_grey(b, 160)
-            prev_flow = horn_schunck(prev_grey, grey, 0.1, 20, init=prev_flow)
-            field = FlowField.from_flow(prev_flow, grid_scale(b.shape, grey.shape), 8)
-            field.hof(boxes)
-            times.append(time.perf_counter() - t0)
-        print(f"\n[optical_flow timing] {seq} {w}x{h}: median {1000 * np.median(times):.2f} ms per frame")

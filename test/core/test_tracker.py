@@ -62,14 +62,18 @@ def test_two_crossing_objects_keep_their_identities(features: bool) -> None:
     assert after == before, f"identities swapped or lost: {before} -> {after}"
 
 
-def test_hidden_target_comes_back_with_its_id() -> None:
-    cfg = preset("default").replace(adaptive_confidence=False)
+@pytest.mark.parametrize("report_max_misses", [0, 2])
+def test_hidden_target_comes_back_with_its_id(report_max_misses: int) -> None:
+    """Hidden for 7 frames (< max_age): reported with its predicted box through ``report_max_misses`` missed
+    frames, then not at all until its detections come back, with the same id."""
+    cfg = preset("default").replace(adaptive_confidence=False, report_max_misses=report_max_misses)
     scene = [(img, boxes[:1]) for img, boxes in _scene(40)]
     gap = range(15, 15 + cfg.max_age // 2)
     ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k in gap)
-    assert ids[14][0] is not None
-    assert all(ids[k][0] is None for k in gap) or cfg.report_max_misses > 0
-    assert ids[gap.stop + 2][0] == ids[14][0]
+    tid = ids[14][0]
+    assert tid is not None
+    assert [ids[k][0] for k in gap] == [tid] * report_max_misses + [None] * (len(gap) - report_max_misses)
+    assert ids[gap.stop + 2][0] == tid
 
 
 def test_target_hidden_longer_than_max_age_gets_a_new_id() -> None:

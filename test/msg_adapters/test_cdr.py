@@ -1,5 +1,8 @@
-"""The direct CDR encoders write exactly what rosbags' serializer writes for the adapters' messages."""
+"""The direct CDR encoders write exactly what rosbags' serializer writes for the adapters' messages (the oracle:
+messages built by msg_adapters' builders, serialized by the library), and rclpy reads those bytes back."""
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,8 +35,19 @@ def test_detection_arrays_byte_identical(frame_id: str, class_id: str) -> None:
             assert enc.encode(STAMP, boxes, scores, fast_ids, validate=False) == want
 
 
+def track_array(f: RosbagsFactory, stamp_ns: int, frame_id: str, boxes: np.ndarray, scores: Any, ids: list[int],
+                class_id: str, positions: list[Any]) -> Any:
+    """The oracle of the node's tracks message: detection_array with ``results[0].pose.pose.position`` = (x, y, 0)
+    where a world position is known."""
+    msg = detection_array(f, stamp_ns, frame_id, boxes, scores, ids, class_id)
+    for det, pos in zip(msg.detections, positions):
+        if pos is not None:
+            point = det.results[0].pose.pose.position
+            point.x, point.y = float(pos[0]), float(pos[1])
+    return msg
+
+
 def test_track_arrays_with_world_positions_byte_identical() -> None:
-    from msg_adapters.vision import track_array
     f, store = RosbagsFactory(), typestore()
     rng = np.random.default_rng(5)
     enc = cdr.Detection2DArrayEncoder("camera", "car")
@@ -73,11 +87,42 @@ def test_restamp() -> None:
         cdr.restamp(b"\x00\x00\x00\x00" + bytes(20), 1)
 
 
+def test_rclpy_reads_the_tracks_and_the_debug_image() -> None:
+    """The bytes the node publishes, deserialized by rclpy: every field the encoder sets, and only those."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Image
+    from vision_msgs.msg import Detection2DArray
+    boxes, scores = np.array([[10.0, 20.0, 30.0, 40.0], [1.5, 2.5, 3.5, 4.5]]), [0.5, 0.25]
+    raw = cdr.Detection2DArrayEncoder("cam_front", "car").encode(STAMP, boxes, scores, [7, 123456],
+                                                                  positions=[(1.5, -2.0), None])
+    msg = deserialize_message(raw, Detection2DArray)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (*divmod(STAMP, 10**9),
+                                                                                     "cam_front")
+    assert [d.id for d in msg.detections] == ["7", "123456"]
+    for d, (x, y, w, h), score in zip(msg.detections, boxes, scores):
+        assert d.header == msg.header and len(d.results) == 1
+        assert (d.bbox.center.position.x, d.bbox.center.position.y, d.bbox.size_x, d.bbox.size_y) == \
+            (x + w / 2, y + h / 2, w, h) and d.bbox.center.theta == 0.0
+        hyp = d.results[0]
+        assert (hyp.hypothesis.class_id, hyp.hypothesis.score) == ("car", score)
+        assert hyp.pose.pose.orientation.w == 1.0 and not any(hyp.pose.covariance)
+    assert [(d.results[0].pose.pose.position.x, d.results[0].pose.pose.position.y, d.results[0].pose.pose.position.z)
+            for d in msg.detections] == [(1.5, -2.0, 0.0), (0.0, 0.0, 0.0)]
+    img = np.random.default_rng(2).integers(0, 255, (4, 6, 3), dtype=np.uint8)
+    out = deserialize_message(b"".join(bytes(p) for p in cdr.bgr8_image_cdr(STAMP, "cam", img)), Image)
+    assert (out.height, out.width, out.encoding, out.step, out.header.frame_id) == (4, 6, "bgr8", 18, "cam")
+    assert bytes(out.data) == img.tobytes()
+
+
 def test_encoder_errors() -> None:
     enc = cdr.Detection2DArrayEncoder("camera")
     with pytest.raises(AdapterError, match="non-positive"):
         enc.encode(1, [[1, 1, 0, 1]], [1.0])
-    with pytest.raises(AdapterError, match="NUL"):
+    with pytest.raises(AdapterError, match="frame_id .*NUL"):
         cdr.Detection2DArrayEncoder("cam\x00era")
+    with pytest.raises(AdapterError, match="class_id .*NUL"):  # up front, before any message
+        cdr.Detection2DArrayEncoder("camera", "car\x00")
+    with pytest.raises(AdapterError, match="id .*NUL"):
+        enc.encode(1, [[1, 1, 1, 1]], [1.0], ["7\x00"])
     with pytest.raises(AdapterError, match="empty"):
         cdr.compressed_image_prefix(1, "camera", "jpeg", 0)

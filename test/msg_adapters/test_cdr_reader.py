@@ -1,7 +1,8 @@
-"""The CDR readers give what the deserialized message gives (valid_detection_rows for detections, the fields for
-images), and reject bad bytes naming the field."""
+"""The CDR readers give what the libraries' deserialized messages give (rosbags' and rclpy's: the oracle), and reject
+bad bytes naming the field."""
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,8 @@ from msg_adapters.factory import RosbagsFactory
 from msg_adapters.images import COMPRESSED_IMAGE as COMPRESSED
 from msg_adapters.images import IMAGE, compressed_image_to_bgr, image_to_bgr
 from msg_adapters.typestore import typestore
-from msg_adapters.vision import DETECTION_ARRAY, DetectionRows, valid_detection_rows
+from msg_adapters.common import header_ns
+from msg_adapters.vision import DETECTION_ARRAY, DetectionRows
 
 TEXTS = ["", "a", "ab", "abc", "camera", "pedestrian", "Fußgänger", "7", "12345678"]
 SPECIAL = [np.nan, np.inf, -np.inf, 0.0, -3.0]
@@ -51,6 +53,26 @@ def random_array(rng: np.random.Generator, f: RosbagsFactory) -> Any:
                      size_x=value(-10, 300), size_y=value(-10, 300))
         dets.append(f.new("vision_msgs/msg/Detection2D", header=header(), results=results, bbox=bbox, id=text()))
     return f.new(DETECTION_ARRAY, header=header(), detections=dets)
+
+
+def valid_detection_rows(msg: Any) -> tuple[DetectionRows, int]:
+    """What detection_rows_from_cdr must give for a deserialized Detection2DArray (either flavour): the detections
+    with a finite box of positive size and a finite score (``results[0]``, 0 without results), as tlwh rows, and
+    how many were left out."""
+    keep = []
+    for d in msg.detections:
+        b = d.bbox
+        w, h = float(b.size_x), float(b.size_y)
+        box = (float(b.center.position.x) - w / 2.0, float(b.center.position.y) - h / 2.0, w, h)
+        results = list(d.results)
+        score = float(results[0].hypothesis.score) if results else 0.0
+        if all(math.isfinite(v) for v in box) and w > 0 and h > 0 and math.isfinite(score):
+            keep.append((box, score, str(results[0].hypothesis.class_id) if results else "", str(d.id)))
+    rows = DetectionRows(header_ns(msg), str(msg.header.frame_id),
+                         np.array([k[0] for k in keep], dtype=np.float64).reshape(-1, 4),
+                         np.array([k[1] for k in keep], dtype=np.float64), tuple(k[2] for k in keep),
+                         tuple(k[3] for k in keep))
+    return rows, len(msg.detections) - len(keep)
 
 
 def same_rows(got: DetectionRows, want: DetectionRows) -> None:
@@ -174,3 +196,20 @@ def test_images_decode_from_the_bytes_of_rclpy_messages_without_a_copy() -> None
     assert np.array_equal(compressed_image_to_bgr(comp), cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
     with pytest.raises(AdapterError, match="CompressedImage: data at byte"):
         compressed_image_from_cdr(serialize_message(CompressedImage(format="jpeg", data=jpeg.tobytes()))[:-3])
+
+
+@pytest.mark.parametrize("compressed", [False, True], ids=["Image", "CompressedImage"])
+def test_an_image_frame_id_with_nul_is_rejected(compressed: bool) -> None:
+    """The node writes the image's frame id into its tracks, whose encoder cannot take NUL: rejected here."""
+    f, store = RosbagsFactory(), typestore()
+    head = f.new("std_msgs/msg/Header", stamp=f.new("builtin_interfaces/msg/Time", sec=1, nanosec=2),
+                 frame_id="cam\x00era")
+    data = f.uint8_array(b"\x01\x02\x03")
+    if compressed:
+        raw = bytes(store.serialize_cdr(f.new(COMPRESSED, header=head, format="jpeg", data=data), COMPRESSED))
+    else:
+        raw = bytes(store.serialize_cdr(f.new(IMAGE, header=head, height=1, width=1, encoding="bgr8",
+                                              is_bigendian=0, step=3, data=data), IMAGE))
+    name = "CompressedImage" if compressed else "Image"
+    with pytest.raises(AdapterError, match=rf"^{name}: header at byte 12 of \d+: frame_id contains NUL"):
+        (compressed_image_from_cdr if compressed else image_from_cdr)(raw)

@@ -22,6 +22,7 @@ def test_rosbags_factory() -> None:
     with pytest.raises(AdapterError, match="dtype float64"):
         f.uint8_array(np.zeros(3))
     assert f.float64_array([1, 2]).dtype == np.float64
+    assert f.byte(2) == 2 and type(f.byte(2)) is int  # what rosbags' serializer takes for a byte field
     with pytest.raises(AdapterError, match="not in the rosbags typestore"):
         f.new("nope/msg/Nope")
 
@@ -36,6 +37,7 @@ def test_rclpy_factory() -> None:
     assert isinstance(a, array.array) and a.typecode == "B" and a.tolist() == [0, 1, 2, 3]
     assert f.uint8_array(b"ab").tolist() == [97, 98]
     assert f.float64_array(np.array([1, 2])) == [1.0, 2.0]
+    assert f.new("diagnostic_msgs/msg/DiagnosticStatus", level=f.byte(2)).level == b"\x02"
     with pytest.raises(AdapterError, match="not available to rclpy"):
         f.new("nope_msgs/msg/Nope")
     with pytest.raises(AdapterError, match="expected 'package/msg/Name'"):

@@ -328,3 +328,30 @@ def test_incompatible_qos_is_reported_naming_the_peer(tmp_path: Path) -> None:
         assert "/detections: publisher /stmot_test_harness" in message
     log = (tmp_path / "node.log").read_text()
     assert log.count(line) == 1 and "nothing flows between them" in log
+
+
+def test_debug_image_shows_the_tracks(tmp_path: Path) -> None:
+    """publish_debug_image: tracks/image is the frame's image with each track drawn (stmot_ros.draw), as bgr8."""
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+
+    from msg_adapters.images import image_to_bgr
+    from stmot_ros.draw import draw_tracks
+    from test.ros_env import wait_for_publishers
+    images: list = []
+    args = [*BASE_ARGS, "-p", "publish_debug_image:=true", "-r", "tracks/image:=/tracks/image"]
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
+        sub = h.node.create_subscription(Image, "/tracks/image", images.append, qos_profile_sensor_data)
+        h.wait_ready()
+        wait_for_publishers(sub, executor=h.executor)
+        _run_frames(h, range(10))
+        last = T0 + 9 * PERIOD
+        h.spin_until(lambda: any(m.header.stamp.sec * NS + m.header.stamp.nanosec == last for m in images),
+                     what="the debug image of frame 9")
+        msg = next(m for m in images if m.header.stamp.sec * NS + m.header.stamp.nanosec == last)
+        img, _ = scene_frame(9)
+        rows = h.tracks[last].detections
+        drawn = [(int(d.id), (d.bbox.center.position.x - d.bbox.size_x / 2, d.bbox.center.position.y -
+                              d.bbox.size_y / 2, d.bbox.size_x, d.bbox.size_y)) for d in rows]
+        assert len(drawn) == 2 and msg.header.frame_id == "camera" and msg.encoding == "bgr8"
+        assert np.array_equal(image_to_bgr(msg), draw_tracks(img, drawn))

@@ -5,10 +5,12 @@ import dataclasses
 import re
 from pathlib import Path
 
+import pytest
 import yaml
 
 from stmot_ros.core.config import preset, to_mapping
-from stmot_ros.node.params import NodeSettings
+from stmot_ros.errors import ConfigError
+from stmot_ros.node.params import NODE_SPECS, NodeSettings, apply_changes
 
 SHIPPED = Path(__file__).resolve().parents[2] / "config" / "stmot.yaml"
 
@@ -20,3 +22,16 @@ def test_shipped_yaml_lists_every_parameter_with_its_default() -> None:
     commented = {m[1]: yaml.safe_load(m[2]) for m in re.finditer(r"^    # (\w+): (.+)$", text, re.M)}
     tracker = to_mapping(preset(NodeSettings().preset))
     assert {k: commented.get(k) for k in tracker} == tracker, "tracker: commented values are not the preset's"
+    described = {name: desc for desc, name in re.findall(r"^    # (.+)\n    (\w+): ", text, re.M)}
+    assert described == {name: spec.description for name, spec in NODE_SPECS.items()}, "node: comments differ"
+
+
+def test_changes_are_validated_and_split() -> None:
+    settings, config = NodeSettings(), preset("default")
+    new, cfg, tracker = apply_changes(settings, config, {"sync_slop": 0.02, "max_age": 3, "use_sim_time": True})
+    assert new.sync_slop == 0.02 and cfg.max_age == 3 and tracker == ["max_age"] and settings.sync_slop == 0.0
+    assert apply_changes(settings, config, {"odom_wait": 1})[0].odom_wait == 1.0  # an int for a float
+    for bad, match in (({"sync_slop": 2.0}, "sync_slop"), ({"nope": 1}, "unknown parameter nope"),
+                       ({"class_id": "car\x00"}, "class_id.*NUL"), ({"nms_iou": 3.0}, "nms_iou")):
+        with pytest.raises(ConfigError, match=match):
+            apply_changes(settings, config, bad)

@@ -56,3 +56,46 @@ def test_the_nodes_own_qos_comes_from_the_graph() -> None:
     assert incompatible_peers(graph, [Endpoint("/image", RELIABLE, subscribes=True)]) == []
     alone = Graph(pubs={"/image": [("/", "camera", BEST_EFFORT)]}, subs={})  # not in the graph yet: as created
     assert len(incompatible_peers(alone, [Endpoint("/image", RELIABLE, subscribes=True)])) == 1
+
+
+class Watched(Graph):
+    """A graph with the node's logger and context, as GraphWatch uses them."""
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        from test.node.fakes import FakeLogger
+        self.logger = FakeLogger()
+        self.context = SimpleNamespace(get_domain_id=lambda: 7)
+
+    def get_logger(self) -> Any:
+        return self.logger
+
+
+def test_graph_watch_looks_once_per_period_and_logs_each_finding_once() -> None:
+    from stmot_ros.node.qos_check import GraphWatch
+    from test.node.fakes import FakeClock
+    graph = Watched({"/tracks": [("/", "stmot_node", RELIABLE)]}, {"/tracks": [("/", "late_joiner", LATCHED)]})
+    clock = FakeClock()
+    watch = GraphWatch(graph, "/tracks", period_s=1.0, clock=clock)
+    watch.add("/tracks", RELIABLE, subscribes=False)
+    watch.add("/image", RELIABLE, subscribes=True)
+    watch.check()
+    assert len(watch.qos_lines) == 1 and watch.tracks_publishers == ["/stmot_node"] and watch.duplicate is None
+    assert graph.logger.lines["warning"] == [watch.qos_lines[0] + ": nothing flows between them"]
+    graph.pubs["/tracks"].append(("/", "stmot_node", RELIABLE))  # the node started twice
+    clock.t += 0.5
+    watch.check()
+    assert watch.duplicate is None  # within the period: not looked at again
+    clock.t += 0.5
+    watch.check()
+    watch.check()
+    assert watch.duplicate == ("/tracks has 2 publishers (/stmot_node, /stmot_node): is the node running twice on "
+                               "ROS_DOMAIN_ID 7? Its subscribers get every frame's tracks more than once")
+    clock.t += 1.0
+    watch.check()
+    assert graph.logger.lines["error"] == [watch.duplicate] and len(graph.logger.lines["warning"]) == 1
+    graph.pubs["/image"] = [("/", "camera", BEST_EFFORT)]
+    watch.remove_subscription("/image")  # no longer subscribed: its peers do not matter
+    clock.t += 1.0
+    watch.check()
+    assert len(watch.qos_lines) == 1 and [e.topic for e in watch.endpoints] == ["/tracks"]

@@ -1,12 +1,15 @@
-"""Fixtures of the replay tests: the small bags of :mod:`test.replay.bags` and a claimed ROS domain."""
+"""Fixtures of the replay tests: the small bags of :mod:`test.replay.bags`, a claimed ROS domain, and a graph of
+nodes in this process."""
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 
 import pytest
 
 from test.replay.bags import BagInfo, make_bag
-from test.ros_env import DomainClaim, claim_domain
+from test.replay.helpers import Graph
+from test.ros_env import DomainClaim, claim_domain, rclpy_context, ros_domain  # noqa: F401  (graph's domain)
 
 
 @pytest.fixture(scope="session")
@@ -26,3 +29,10 @@ def domain() -> Iterator[DomainClaim]:
     """A claimed ROS domain for the subprocesses of one test (``domain.env()`` is their environment)."""
     with claim_domain() as claim:
         yield claim
+
+
+@pytest.fixture
+def graph(ros_domain: DomainClaim) -> Iterator[Graph]:
+    """Nodes of one context in this process, on a claimed domain (:class:`test.replay.helpers.Graph`)."""
+    with rclpy_context(ros_domain.domain_id) as ctx, contextlib.ExitStack() as stack:
+        yield Graph(ctx, stack)

@@ -2,6 +2,7 @@
 process of its own on the test's ROS domain, with every wait bounded (no fixed sleeps)."""
 from __future__ import annotations
 
+import contextlib
 import json
 import queue
 import signal
@@ -12,6 +13,8 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from stmot_ros.replay.graph import GraphNode, publishers_of, subscriptions_of
 
 REPO = Path(__file__).resolve().parents[2]
 TIMEOUT = 60.0  # seconds: upper bound for one process on a loaded 2-core machine (never a wait in itself)
@@ -119,3 +122,55 @@ def counter_args(topics: Mapping[str, str], expect: Mapping[str, int], timeout: 
     args += [a for name, n in expect.items() for a in ("--expect", f"{name}={n}")]
     args += ["--timeout", str(timeout)] + (["--print-each"] if print_each else [])
     return args
+
+
+# -- in this process: nodes of one context, for the graph look-ups and waits ----------------------------------
+BAG = Path("bags/b")  # a bag name for error messages (nothing is read)
+PLAYER, CONSUMER = GraphNode("/", "player"), GraphNode("/", "consumer")
+
+
+def until(done: Callable[[], bool], what: str, timeout: float = 15.0) -> None:
+    """Poll ``done`` until it holds; fail naming ``what`` after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        assert time.monotonic() < deadline, f"no {what} within {timeout} s"
+        time.sleep(0.01)
+
+
+class Graph:
+    """The nodes of a test, each spun by a session of its own."""
+
+    def __init__(self, ctx: Any, stack: contextlib.ExitStack) -> None:
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        self.qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.cls = String
+        self._ctx, self._stack, self._rclpy = ctx, stack, rclpy
+        self.player = self.node("player")
+        self.pubs = {t: self.player.create_publisher(String, t, self.qos) for t in ("/a", "/b")}
+
+    def node(self, name: str, **kwargs: Any) -> Any:
+        from stmot_ros.replay.session import RosSession
+
+        n = self._rclpy.create_node(name, context=self._ctx, **kwargs)
+        self._stack.callback(n.destroy_node)
+        self._stack.enter_context(RosSession(n, shm_profile=False))
+        return n
+
+    def consumer(self, name: str = "consumer", reads: tuple[str, ...] = ("/a",), **kwargs: Any) -> Any:
+        """A node publishing /out and subscribing to ``reads``, once the player's graph shows it."""
+        n = self.node(name, **kwargs)
+        n.create_publisher(self.cls, "/out", self.qos)
+        for t in reads:
+            n.create_subscription(self.cls, t, lambda _msg: None, self.qos)
+        until(lambda: GraphNode("/", name) in publishers_of(self.player, "/out")
+              and subscriptions_of(self.player, GraphNode("/", name)) == sorted(reads), f"{name} in the graph")
+        return n
+
+    def wait(self, consumed: tuple[str, ...] = (), **kwargs: Any) -> Any:
+        """A :class:`~stmot_ros.replay.matching.SubscriberWait` of the player's publishers of /a and /b."""
+        from stmot_ros.replay.matching import SubscriberWait
+
+        return SubscriberWait(self.player, BAG, self.pubs, list(self.pubs), list(consumed), {PLAYER}, **kwargs)

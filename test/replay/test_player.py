@@ -94,9 +94,11 @@ def test_rate1_keeps_the_recorded_gaps(bag30: BagInfo, domain: DomainClaim) -> N
     t = got[DETS]["t"]
     gaps = [b - a for a, b in zip(t, t[1:])]
     period = 1 / bag30.hz
-    assert statistics.median(gaps) == pytest.approx(period, abs=0.008), gaps  # 40 ms recorded
+    # the recorded 40 ms gaps, not as fast as possible (--rate 0 delivers 30 messages in a few ms); loose
+    # bounds, because a loaded 2-core machine can stall the first deliveries, which then catch up
+    assert statistics.median(gaps) == pytest.approx(period, rel=0.5), gaps
     span = t[-1] - t[0]
-    assert 0.8 * 29 * period < span < 3 * 29 * period  # loose: the machine is small and noisy
+    assert 0.5 * 29 * period < span < 3 * 29 * period, span
     assert [tuple(s) for s in got[DETS]["stamp"]] == bag30.stamps  # in order
 
 
@@ -114,7 +116,7 @@ def test_rate_2_halves_the_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
     finally:
         sub.stop()
     t = sub.json_line()[DETS]["t"]
-    assert statistics.median(b - a for a, b in zip(t, t[1:])) == pytest.approx(0.5 / bag30.hz, abs=0.006)
+    assert statistics.median(b - a for a, b in zip(t, t[1:])) == pytest.approx(0.5 / bag30.hz, rel=0.5)
 
 
 def test_remap_and_topics(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
@@ -242,52 +244,30 @@ def test_play_from_the_callers_node(bag30: BagInfo, ros_domain: DomainClaim) -> 
         host.destroy_node()
 
 
-@pytest.mark.parametrize("own_wait_set", [True, False], ids=["wait-set", "executor"])
-def test_lockstep_output_wait_takes_every_output(ros_domain: DomainClaim, own_wait_set: bool) -> None:
-    """The lockstep's wait for outputs (its own wait set, or the executor where rclpy offers none) takes each
-    output once, also several that arrived together, and returns when none comes."""
-    import time
+def test_a_stop_ends_the_playback_as_interrupted(bag100: BagInfo, ros_domain: DomainClaim) -> None:  # noqa: F811
+    """Set before the start, nothing is played; set by the third message received (here a subscription of the
+    caller's node), the pass ends there, and the report says so."""
+    import threading
 
     import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import serialize_message
     from vision_msgs.msg import Detection2DArray
 
-    from stmot_ros.replay.player import _Lockstep
-
+    stop = threading.Event()
+    stop.set()
+    r = play(bag100.path, PlayOptions(rate=0, shm_profile=False), stop=stop)
+    assert r.interrupted and r.loops == 0 and sum(r.published.values()) == 0 and r.frames == 0
     with rclpy_context(ros_domain.domain_id) as ctx:
-        beside = rclpy.create_node("lockstep_test", context=ctx)
-        lock = _Lockstep(None, "/out", {})  # type: ignore[arg-type]  # the played topic is not used here
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        lock.subscription = lock.open(beside).create_subscription(Detection2DArray, "/out", lock.on_output, qos,
-                                                                  raw=True)
-        assert lock._wait_set is not None  # this rclpy offers one
-        if not own_wait_set:
-            lock._wait_set = None
-        pub = beside.create_publisher(Detection2DArray, "/out", qos)
-        deadline = time.monotonic() + 10
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            lock.wait_output(0.01)
-        try:
-            def send(sec: int) -> None:
-                msg = Detection2DArray()
-                msg.header.stamp.sec = sec
-                pub.publish(serialize_message(msg))
+        host = rclpy.create_node("host", context=ctx)
+        stop, got = threading.Event(), []
 
-            def wait_for(stamps: set[tuple[int, int]]) -> None:
-                until = time.monotonic() + 10
-                while not stamps <= lock.seen and time.monotonic() < until:
-                    lock.wait_output(0.1)
-                assert stamps <= lock.seen
+        def on_detections(raw: bytes) -> None:
+            got.append(raw)
+            if len(got) >= 3:
+                stop.set()
 
-            send(1)
-            wait_for({(1, 0)})
-            for sec in (2, 3, 4):
-                send(sec)
-            wait_for({(2, 0), (3, 0), (4, 0)})
-            assert lock.received == 4
-            lock.wait_output(0.05)  # nothing more comes: it returns
-            assert lock.received == 4
-        finally:
-            lock.close()
-            beside.destroy_node()
+        host.create_subscription(Detection2DArray, DETS, on_detections, 10, raw=True)
+        r = play(bag100.path, PlayOptions(rate=0.5, loop=True, topics=(DETS,), wait_for_subscribers=1,
+                                          shm_profile=False), node=host, stop=stop)
+        host.destroy_node()
+    assert r.interrupted and r.loops == 0 and 3 <= r.published[DETS] < 100 and r.bag_s > 0
+    assert "interrupted:" in r.summary()

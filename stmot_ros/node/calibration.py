@@ -1,0 +1,148 @@
+"""The node's calibration state: camera_info + camera mount -> camera model, odometry -> ego pose (no rclpy).
+
+:class:`CalibrationState` takes the messages of ``camera/camera_info``, ``/tf_static`` and ``odom`` (either
+flavour: they are read by attribute, through :mod:`msg_adapters`) and gives, for a frame's stamp, the camera
+model and the ego pose that the tracker's world placement and safe distance need (:meth:`inputs`). The mount
+(height, pitch, offsets) comes from ``/tf_static`` when ``camera_from_tf`` and a transform to the image's frame
+are there, from ``camera_height`` / ``camera_pitch`` otherwise. Bad messages are counted (``stats.dropped``) and
+warned about (throttled); they never raise.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+from msg_adapters.camera import CameraCalibration, camera_info_calibration
+from msg_adapters.common import NS_PER_S, header_ns
+from msg_adapters.errors import AdapterError
+from msg_adapters.geometry import camera_mount, odometry_pose
+from stmot_ros.core.calibration import CalibrationError, CameraModel, EgoPose, PoseBuffer
+from stmot_ros.errors import StmotError
+from stmot_ros.node.params import NodeSettings
+
+POSE_SAMPLES = 4096  # odometry samples kept at most (besides the odom_buffer seconds): 40 s at 100 Hz
+from stmot_ros.node.stats import NodeStats
+from stmot_ros.node.throttle import ThrottledLog
+
+
+class CalibrationState:
+    """What the node knows of its camera and of the vehicle's motion; see the module docstring."""
+
+    def __init__(self, settings: NodeSettings, stats: NodeStats, log: ThrottledLog, info: Callable[[str], object],
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """``info``: where the one-off lines go (the camera mount found); ``clock``: monotonic s, for the input
+        rates (``camera_info``, ``odom``)."""
+        self._settings = settings
+        self._stats, self._log, self._info, self._clock = stats, log, info, clock
+        self.poses = PoseBuffer(maxlen=POSE_SAMPLES, max_age=settings.odom_buffer)
+        self.odom_frame = "odom"        # frame of the odometry, where markers are placed
+        self.camera_frame = "camera"    # frame of camera_info, whose mount is looked up in /tf_static
+        self.calibration: CameraCalibration | None = None
+        self.camera: CameraModel | None = None
+        self._mount: tuple[float, float, float, float] | None = None  # (x, y, height, pitch) from /tf_static
+
+    @property
+    def settings(self) -> NodeSettings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, settings: NodeSettings) -> None:
+        """New settings: the mount parameters and odom_buffer apply at once."""
+        self._settings = settings
+        self.poses.max_age = settings.odom_buffer
+        if self.calibration is not None:
+            self.camera = self._camera_model(self.calibration)
+
+    # ------------------------------------------------------------------ messages
+    def camera_info(self, msg: Any) -> bool:
+        """Take a CameraInfo; False when it is rejected (counted as ``bad_camera_info``)."""
+        self._stats.tick("camera_info", self._clock())
+        try:
+            calib = camera_info_calibration(msg)
+        except AdapterError as e:
+            self._stats.drop("bad_camera_info")
+            self._log.warning("bad_camera_info", f"camera_info rejected: {e}")
+            return False
+        self.camera_frame = str(msg.header.frame_id) or self.camera_frame
+        if calib != self.calibration:
+            self.calibration = calib
+            self.camera = self._camera_model(calib)
+        return True
+
+    def tf_static(self, msg: Any) -> None:
+        """Take a TFMessage: the mount of the camera frame, when it holds one (said once per change)."""
+        mount = camera_mount(msg, self.camera_frame)
+        if mount is None:
+            return
+        parent, x, y, z, pitch = mount
+        if (x, y, z, pitch) != self._mount:
+            self._mount = (x, y, z, pitch)
+            self._info(f"camera mount from /tf_static ({parent} -> {self.camera_frame}): "
+                       f"height {z:.3f} m, pitch {pitch:.4f} rad, offset ({x:.2f}, {y:.2f}) m")
+            if self.calibration is not None:
+                self.camera = self._camera_model(self.calibration)
+
+    def odometry(self, msg: Any) -> bool:
+        """Take an Odometry; False when it is rejected (counted as ``bad_odom``). Odometry older than the newest
+        sample clears the poses (the source restarted)."""
+        self._stats.tick("odom", self._clock())
+        try:
+            x, y, yaw = odometry_pose(msg)
+            pose = EgoPose(header_ns(msg) / NS_PER_S, x, y, yaw)
+            if not self.poses.add(pose):
+                self.poses.clear()
+                self.poses.add(pose)
+                self._log.warning("odom_back", "odometry time went backwards: pose buffer cleared")
+        except (AdapterError, CalibrationError, ValueError) as e:
+            self._stats.drop("bad_odom")
+            self._log.warning("odom", f"odometry rejected: {e}")
+            return False
+        self.odom_frame = str(msg.header.frame_id) or "odom"
+        return True
+
+    # ------------------------------------------------------------------ what frames need
+    def inputs(self, stamp_ns: int) -> tuple[CameraModel | None, EgoPose | None]:
+        """(camera model, ego pose) for a frame stamped ``stamp_ns``; (None, None) when calibration is off or
+        cannot apply (warned; an odometry gap is counted as ``odom_gap``)."""
+        if not self._settings.calibrate:
+            return None, None
+        if self.camera is None:
+            self._log.warning("no_camera_info", "no camera_info received: world placement and safe distance are off")
+            return None, None
+        if not len(self.poses):
+            self._log.warning("no_odom", "no odometry received: world placement and safe distance are off")
+            return None, None
+        t = stamp_ns / NS_PER_S
+        try:
+            pose = self.poses.at(t, max_extrapolation=self._settings.max_odom_gap, extrapolate="hold")
+        except CalibrationError as e:
+            self._stats.drop("odom_gap")
+            self._log.warning("odom_gap", f"no ego pose at {t:.3f} s: {e}")
+            return None, None
+        return self.camera, pose
+
+    def missing_first_inputs(self) -> bool:
+        """No camera_info or no odometry has come yet."""
+        return self.calibration is None or not len(self.poses)
+
+    def odometry_behind(self, stamp_ns: int) -> bool:
+        """The camera model is known and the newest odometry is older than ``stamp_ns`` (a frame of that stamp
+        would have its pose extrapolated)."""
+        span = self.poses.span
+        return self.camera is not None and span is not None and span[1] < stamp_ns / NS_PER_S
+
+    @property
+    def calibrated(self) -> bool:
+        """A camera model and odometry are there."""
+        return self.camera is not None and len(self.poses) > 0
+
+    def _camera_model(self, calib: CameraCalibration) -> CameraModel | None:
+        fx, _, cx, _, fy, cy, *_ = calib.k
+        s = self._settings
+        x, y, height, pitch = self._mount if (self._mount and s.camera_from_tf) else \
+            (0.0, 0.0, s.camera_height, s.camera_pitch)
+        try:
+            return CameraModel(fx, fy, cx, cy, calib.width, calib.height, height, pitch, x, y)
+        except StmotError as e:
+            self._log.warning("camera_model", f"camera model invalid, calibration off: {e}")
+            return None

@@ -1,0 +1,85 @@
+"""What the node publishes for each frame: tracks, their markers, the debug image (no DDS needed).
+
+:class:`TrackPublisher` turns a frame's track outputs into
+
+* the ``tracks`` message, CDR bytes from :class:`msg_adapters.cdr.Detection2DArrayEncoder` (the image's header,
+  ``id`` = track id, ``results[0]`` = (``class_id``, score), the world position in ``results[0].pose`` when
+  calibrated), one encoder per (frame id, class id);
+* ``tracks/markers`` (with ``publish_markers``): a marker per placed track in the odometry frame, and a DELETE
+  marker for each track published before that is no longer alive;
+* ``tracks/image`` (with ``publish_debug_image``): the image with the tracks drawn (:func:`stmot_ros.draw.draw_tracks`),
+  CDR bytes of a bgr8 ``sensor_msgs/Image``;
+
+and hands each to its sink (the node's publishers' ``publish``). It also records each frame's latency: the
+node clock (``now_ns``) minus the frame's stamp.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from msg_adapters.cdr import Detection2DArrayEncoder, bgr8_image_cdr
+from msg_adapters.common import NS_PER_S
+from msg_adapters.factory import MessageFactory
+from msg_adapters.markers import track_markers
+from stmot_ros.draw import draw_tracks
+from stmot_ros.node.params import NodeSettings
+from stmot_ros.node.stats import NodeStats
+from stmot_ros.node.tracking import FrameMeta
+
+MAX_ENCODERS = 16          # encoders kept, one per (frame id, class id): frame ids change rarely
+MAX_LATENCY_NS = 60 * NS_PER_S  # a larger lag means that stamps and the node clock are not of one time base
+
+
+class TrackPublisher:
+    """Encodes and hands over a frame's outputs; see the module docstring. ``settings`` is read at each frame."""
+
+    def __init__(self, settings: NodeSettings, factory: MessageFactory, stats: NodeStats, now_ns: Callable[[], int],
+                 odom_frame: Callable[[], str], tracks: Callable[[bytes], None], markers: Callable[[Any], None],
+                 image: Callable[[bytes], None]) -> None:
+        """``factory`` builds the MarkerArray; ``now_ns()``: the node clock (ns); ``odom_frame()``: the frame the
+        markers are in; ``tracks``, ``markers``, ``image``: the sinks of the three messages."""
+        self.settings = settings
+        self._factory, self._stats, self._now_ns, self._odom_frame = factory, stats, now_ns, odom_frame
+        self._tracks, self._markers, self._image = tracks, markers, image
+        self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
+        self._published_ids: set[int] = set()  # tracks with a marker out, to be deleted when they end
+
+    def publish(self, frame: FrameMeta, outputs: Sequence[Any], live_ids: Callable[[], set[int]]) -> None:
+        """Publish a frame's outputs (:class:`~stmot_ros.core.fixed_lag.TrackOutput`: ``track_id``, ``box`` tlwh
+        px, ``score``, ``world_xy`` m or None); ``live_ids()`` gives the ids of the tracks still alive."""
+        stamp_ns, frame_id, image = frame
+        lag = self._now_ns() - stamp_ns
+        if 0 <= lag < MAX_LATENCY_NS:
+            self._stats.latency_ms.add(lag / 1e6)
+        s = self.settings
+        boxes = np.array([o.box for o in outputs]).reshape(-1, 4)
+        self._tracks(self.encoder(frame_id).encode(stamp_ns, boxes, [o.score for o in outputs],
+                                                   [o.track_id for o in outputs],
+                                                   positions=[o.world_xy for o in outputs]))
+        if s.publish_markers:
+            live = live_ids()
+            placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]
+            ended = sorted(self._published_ids - live)
+            if placed or ended:
+                self._markers(track_markers(self._factory, stamp_ns, self._odom_frame(), placed, ended))
+            self._published_ids = (self._published_ids | {tid for tid, _ in placed}) & live
+        if s.publish_debug_image and image is not None:
+            drawn = draw_tracks(image, [(o.track_id, o.box) for o in outputs])
+            self._image(b"".join(bgr8_image_cdr(stamp_ns, frame_id, drawn)))
+
+    def encoder(self, frame_id: str) -> Detection2DArrayEncoder:
+        """The tracks encoder of ``frame_id`` and the current ``class_id`` (AdapterError for a string with NUL,
+        which the image reader and the parameter check keep from coming here)."""
+        key = (frame_id, self.settings.class_id)
+        enc = self._encoders.get(key)
+        if enc is None:
+            if len(self._encoders) >= MAX_ENCODERS:
+                self._encoders.clear()
+            enc = self._encoders[key] = Detection2DArrayEncoder(*key)
+        return enc
+
+    def reset(self) -> None:
+        """The source restarted: no marker is out any more."""
+        self._published_ids.clear()
