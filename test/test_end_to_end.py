@@ -10,7 +10,10 @@ The README's pipeline, command for command, in a scratch folder::
 
 The transport must change nothing: the exported rows equal ``stmot track SEQ`` row for row, in lockstep and
 at the recorded rate, on TUD-Campus and on a generated drive (calibration from camera_info, /tf_static and
-/odom). The player learns by itself how far ahead it may run when the node holds frames back
+/odom). At the recorded rate the node runs with ``reliable:=true``: the player starts once its publishers have
+matched the node's subscriptions, and a best-effort subscription (the node's default, the sensor-data profile)
+that has not yet matched the player's publishers in turn drops the first frames; a reliable one gets them
+again from the publishers' history. In lockstep a frame waits for its output, so nothing is lost unseen. The player learns by itself how far ahead it may run when the node holds frames back
 (``preset:=near-online``).
 """
 from __future__ import annotations
@@ -76,6 +79,8 @@ def _pipeline(root: Path, work: Path, seq: Path, name: str, mode: str, *node_arg
     work.mkdir()
     bag = root / "bags" / name
     replay = ["--lockstep"] if mode == "lockstep" else ["--rate", "1"]
+    if mode == "rate1":
+        node_args = ("-p", "reliable:=true", *node_args)
     with claim_domain() as claim, stmot_node(claim, work / "node.log", *node_args):
         played = stmot("replay", str(bag), *replay, "--record", "rec", cwd=work, env=claim.env())
     assert "recorded" in played.stdout
