@@ -1,7 +1,7 @@
 """The ``vehicle`` preset on generated driving scenes stays above measured floors (offline, with calibration).
 
 Ground truth is limited to the 50 m safe distance (``gt_max_distance=50``): the full tracker eliminates what lies
-beyond it by design. Floors are the measured values minus 3 points (README, "A synthetic driving scene").
+beyond it by design. Floors are the measured values minus 3 points (docs/synth.md, "The `vehicle` preset").
 """
 from __future__ import annotations
 
