@@ -34,6 +34,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -216,17 +218,16 @@ def _echo(args: argparse.Namespace) -> int:
     return 0
 
 
-def roundtrip(args: argparse.Namespace) -> dict[str, Any]:
+@contextmanager
+def echo_process(domain: int | None, *echo_args: str) -> Iterator[Any]:
+    """Start ``python -m stmot_ros.replay.bench _echo ECHO_ARGS`` on ``domain`` (its own, LOCALHOST) and give an
+    initialised rclpy Context of this process on the same domain; the context is shut down and the echo
+    stopped on the way out."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import CompressedImage
-    from vision_msgs.msg import Detection2DArray
 
-    env = _env(args.domain, profile=True)
-    echo = subprocess.Popen([sys.executable, "-m", "stmot_ros.replay.bench", "_echo", "--timeout",
-                             str(args.timeout)], env=env, stdout=subprocess.PIPE, text=True)
+    env = _env(domain, profile=True)
+    echo = subprocess.Popen([sys.executable, "-m", "stmot_ros.replay.bench", "_echo", *echo_args], env=env,
+                            stdout=subprocess.PIPE, text=True)
     context = rclpy.Context()
     try:
         assert echo.stdout is not None
@@ -235,6 +236,22 @@ def roundtrip(args: argparse.Namespace) -> dict[str, Any]:
         os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
                                                "FASTRTPS_DEFAULT_PROFILES_FILE")})
         rclpy.init(context=context)
+        yield context
+    finally:
+        context.try_shutdown()
+        echo.terminate()
+        echo.wait(timeout=10)
+
+
+def roundtrip(args: argparse.Namespace) -> dict[str, Any]:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import CompressedImage
+    from vision_msgs.msg import Detection2DArray
+
+    with echo_process(args.domain, "--timeout", str(args.timeout)) as context:
         node = rclpy.create_node("bench_ping", context=context)
         ex = SingleThreadedExecutor(context=context)
         ex.add_node(node)
@@ -264,10 +281,6 @@ def roundtrip(args: argparse.Namespace) -> dict[str, Any]:
             rtt.append(1e6 * (got[-1] - t0))
         ex.shutdown()
         node.destroy_node()
-    finally:
-        context.try_shutdown()
-        echo.terminate()
-        echo.wait(timeout=10)
     rtt = sorted(rtt[50:])
     return {"n": len(rtt), "p10_us": rtt[len(rtt) // 10], "p50_us": rtt[len(rtt) // 2],
             "p90_us": rtt[9 * len(rtt) // 10]}

@@ -20,11 +20,8 @@ rounds' medians (each wait's minus the private one's).
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import struct
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -154,22 +151,9 @@ def _rounds(rig: _Rig, frames: int, rounds: int) -> dict[str, Any]:
 
 
 def lockstep_wait(args: argparse.Namespace) -> dict[str, Any]:
-    import rclpy
+    from stmot_ros.replay.bench import echo_process
 
-    from stmot_ros.replay.bench import _env
-
-    env = _env(args.domain, profile=True)
-    echo = subprocess.Popen([sys.executable, "-m", "stmot_ros.replay.bench", "_echo", "--timeout",
-                             str(args.timeout), "--work-ms", str(args.work_ms)], env=env, stdout=subprocess.PIPE,
-                            text=True)
-    context = rclpy.Context()
-    try:
-        assert echo.stdout is not None
-        if echo.stdout.readline().strip() != "ready":
-            raise RuntimeError("bench echo did not start")
-        os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
-                                               "FASTRTPS_DEFAULT_PROFILES_FILE")})
-        rclpy.init(context=context)
+    with echo_process(args.domain, "--timeout", str(args.timeout), "--work-ms", str(args.work_ms)) as context:
         rig = _Rig(context)
         deadline = time.monotonic() + 30
         while not rig.matched():
@@ -178,8 +162,4 @@ def lockstep_wait(args: argparse.Namespace) -> dict[str, Any]:
             time.sleep(0.02)
         result = _rounds(rig, args.frames, args.rounds)
         rig.close()
-    finally:
-        context.try_shutdown()
-        echo.terminate()
-        echo.wait(timeout=10)
     return {**result, "work_ms": args.work_ms}
