@@ -130,18 +130,19 @@ def bgr8_image_cdr(stamp_ns: int, frame_id: str, image: np.ndarray) -> list[byte
 
 
 class Detection2DArrayEncoder:
-    """Encodes ``vision_msgs/msg/Detection2DArray`` messages of one ``frame_id`` and ``class_id`` (the layout
-    of :func:`msg_adapters.vision.detection_array`). Both must be UTF-8 without NUL: AdapterError here, before
-    any message is encoded, otherwise.
+    """Encodes ``vision_msgs/msg/Detection2DArray`` messages of one ``frame_id``, with one hypothesis per
+    detection whose ``class_id`` is the encoder's ``class_id`` or, per message, one given per detection (the
+    layout of :func:`msg_adapters.vision.detection_array`). Strings must be UTF-8 without NUL: AdapterError
+    otherwise (for ``frame_id`` and the default ``class_id`` here, before any message is encoded).
 
     A Detection2D starts 4-aligned; its float64 padding depends on whether it starts 8-aligned, and the
-    alignment of the next one on the length of its ``id``. One ``struct.Struct`` per (start parity, id length)
-    packs a whole Detection2D; they are built on first use and kept by the encoder."""
+    alignment of the next one on the lengths of its ``class_id`` and ``id``. One ``struct.Struct`` per (start
+    parity, class, id length) packs a whole Detection2D; they are built on first use and kept by the encoder."""
 
     def __init__(self, frame_id: str, class_id: str = "pedestrian") -> None:
         self._frame = _text(frame_id, "frame_id")
         self._class = _text(class_id, "class_id")
-        self._structs: dict[tuple[int, int], tuple[struct.Struct, bytes, int, int]] = {}
+        self._structs: dict[tuple[int, bytes, int], tuple[struct.Struct, bytes, int, int]] = {}
         w = _Buf()
         w.stamp(0, 0)
         w.string(self._frame)
@@ -149,7 +150,7 @@ class Detection2DArrayEncoder:
         self._head = struct.Struct(f"<4siII{len(self._frame) + 1}s{pad}xI")  # encapsulation .. detections count
         self._first_parity = (self._head.size - 4) % 8 // 4
 
-    def _layout(self, parity: int, id_len: int) -> tuple[struct.Struct, bytes, int, int]:
+    def _layout(self, parity: int, class_id: bytes, id_len: int) -> tuple[struct.Struct, bytes, int, int]:
         """(Struct packing sec, nsec, mid, score, position x y z, the rest of pose and covariance, cx, cy, theta,
         w, h, id length, id bytes and the padding before the next Detection2D; the constant middle bytes; the
         parity of the next Detection2D; that padding's length) for a Detection2D starting at an offset = 4 *
@@ -160,7 +161,7 @@ class Detection2DArrayEncoder:
         head = len(w.b)
         w.string(self._frame)             # header.frame_id
         w.u32(1)                          # results: one ObjectHypothesisWithPose
-        w.string(self._class)             # hypothesis.class_id
+        w.string(class_id)                # hypothesis.class_id
         w.align(8)                        # hypothesis.score is a float64
         mid = bytes(w.b[head:])
         pos = len(w.b) + 8 + 24 + len(_POSE_REST) + _BBOX.size + 4 + id_len + 1  # score, pose, bbox, id
@@ -170,8 +171,10 @@ class Detection2DArrayEncoder:
 
     def encode(self, stamp_ns: int, boxes_tlwh: np.ndarray | Sequence[Sequence[float]],
                scores: np.ndarray | Sequence[float], ids: Sequence[str | int] | None = None, *,
-               validate: bool = True, positions: Sequence[Sequence[float] | None] | None = None) -> bytes:
+               validate: bool = True, positions: Sequence[Sequence[float] | None] | None = None,
+               class_ids: Sequence[str] | None = None) -> bytes:
         """The CDR bytes of a Detection2DArray of N tlwh boxes (px), scores and ids (``""`` when None).
+        ``class_ids`` gives each detection its class (default: the encoder's ``class_id`` for all).
         ``positions`` (one (x, y) in metres or None per box) sets ``results[0].pose.pose.position`` to (x, y, 0)
         (a track's place on the ground); None and no ``positions`` leave it at the origin.
         ``validate=False`` skips :func:`~msg_adapters.vision.check_rows` for rows already checked (finite,
@@ -193,9 +196,15 @@ class Detection2DArrayEncoder:
             raise AdapterError(f"{len(positions)} positions for {len(box_list)} boxes")
         places = [(0.0, 0.0) if p is None else (float(p[0]), float(p[1]))
                   for p in (positions if positions is not None else [None] * len(box_list))]
-        for (x, y, bw, bh), s, ident, (px, py) in zip(box_list, score_list, id_strs, places):
+        if class_ids is None:
+            classes: Sequence[bytes] = (self._class,) * len(box_list)
+        elif len(class_ids) != len(box_list):
+            raise AdapterError(f"{len(class_ids)} class ids for {len(box_list)} boxes")
+        else:
+            classes = [_text(c, "class_id") for c in class_ids]
+        for (x, y, bw, bh), s, ident, (px, py), cls in zip(box_list, score_list, id_strs, places, classes):
             idb = ident if type(ident) is bytes else _text(ident, "id") if ident else b""
-            key = (parity, len(idb))
+            key = (parity, cls, len(idb))
             entry = structs.get(key)
             if entry is None:
                 entry = structs[key] = layout(*key)

@@ -169,6 +169,7 @@ def _write(o: SynthOptions, writer: BagWriter, mot: MotFolder, builder: FrameBui
            odom: Any, stamps: list[int], cam: CameraModel, calib: CameraCalibration,
            on_frame: Callable[[int], None] | None) -> tuple[int, int]:
     f = RosbagsFactory(writer.store)
+    enc = cdr.Detection2DArrayEncoder(T.FRAME_CAMERA)
     c_tf = writer.add_topic(T.TF_STATIC, "tf2_msgs/msg/TFMessage", T.LATCHED_QOS)
     c_odom = writer.add_topic(T.ODOM, "nav_msgs/msg/Odometry", T.STREAM_QOS)
     c_info = writer.add_topic(T.CAMERA_INFO, "sensor_msgs/msg/CameraInfo", T.STREAM_QOS)
@@ -230,8 +231,8 @@ def _write(o: SynthOptions, writer: BagWriter, mot: MotFolder, builder: FrameBui
         world = np.round(truth.world[sel], 3)
         ids = truth.ids[sel]
         writer.write_many(log, [
-            (c_det, encode_detections(f, stamp, det_boxes, det_scores, det_classes)),
-            (c_gt, encode_detections(f, stamp, gt_boxes, np.ones(len(sel)), tuple(truth.kinds[i] for i in sel),
+            (c_det, encode_detections(enc, stamp, det_boxes, det_scores, det_classes)),
+            (c_gt, encode_detections(enc, stamp, gt_boxes, np.ones(len(sel)), tuple(truth.kinds[i] for i in sel),
                                      [str(i) for i in ids.tolist()], world))])
         mot.add_frame(k + 1, det_boxes, det_scores, ids, gt_boxes, world, frame_json(truth, dets.sources[keep]))
         gt_rows += len(sel)

@@ -26,9 +26,9 @@ import numpy as np
 import yaml
 
 from msg_adapters.camera import CameraCalibration, calibration_to_yaml
+from msg_adapters.cdr import Detection2DArrayEncoder
 from msg_adapters.factory import RosbagsFactory
 from msg_adapters.geometry import odometry
-from msg_adapters.vision import detection_array
 from stmot_ros.bags import topics as T
 from stmot_ros.synth.errors import SynthError
 
@@ -40,18 +40,13 @@ def encode_odometry(f: RosbagsFactory, stamp_ns: int, pose: np.ndarray, twist: n
     return bytes(f.store.serialize_cdr(msg, "nav_msgs/msg/Odometry"))
 
 
-def encode_detections(f: RosbagsFactory, stamp_ns: int, boxes: np.ndarray, scores: np.ndarray,
+def encode_detections(enc: Detection2DArrayEncoder, stamp_ns: int, boxes: np.ndarray, scores: np.ndarray,
                       classes: tuple[str, ...], ids: list[str] | None = None,
                       positions: np.ndarray | None = None) -> bytes:
-    """A Detection2DArray in frame ``camera``: tlwh boxes px, scores, a class per detection, optional ids and
-    world positions (x, y m) in ``results[0].pose.pose.position``."""
-    msg = detection_array(f, stamp_ns, T.FRAME_CAMERA, boxes, scores, ids, "pedestrian")
-    for i, det in enumerate(msg.detections):
-        det.results[0].hypothesis.class_id = classes[i]
-        if positions is not None:
-            p = det.results[0].pose.pose.position
-            p.x, p.y = float(positions[i, 0]), float(positions[i, 1])
-    return bytes(f.store.serialize_cdr(msg, "vision_msgs/msg/Detection2DArray"))
+    """A Detection2DArray in the encoder's frame (``camera``): tlwh boxes px, scores, a class per detection,
+    optional ids and world positions (x, y m) in ``results[0].pose.pose.position``."""
+    places = None if positions is None else positions[:, :2].tolist()
+    return enc.encode(stamp_ns, boxes, scores, ids, positions=places, class_ids=classes)
 
 
 def check_targets(bag: Path, mot: Path, overwrite: bool) -> None:

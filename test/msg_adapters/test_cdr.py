@@ -114,6 +114,27 @@ def test_rclpy_reads_the_tracks_and_the_debug_image() -> None:
     assert bytes(out.data) == img.tobytes()
 
 
+def test_a_class_per_detection_byte_identical() -> None:
+    """Mixed classes of every length parity, so each Detection2D's padding differs from its neighbour's."""
+    f, store = RosbagsFactory(), typestore()
+    rng = np.random.default_rng(9)
+    enc = cdr.Detection2DArrayEncoder("camera")
+    names = ["car", "pedestrian", "cyclist", "p", "truck"]
+    for n in (1, 2, 7):
+        boxes, scores = rng.uniform(1, 500, (n, 4)), rng.uniform(0, 1, n)
+        ids = [str(i) for i in rng.integers(1, 10 ** int(rng.integers(1, 6)), n)]
+        classes = [names[int(k)] for k in rng.integers(0, len(names), n)]
+        msg = detection_array(f, STAMP, "camera", boxes, scores, ids, "pedestrian")
+        for det, cls in zip(msg.detections, classes):
+            det.results[0].hypothesis.class_id = cls
+        want = bytes(store.serialize_cdr(msg, DETECTION_ARRAY))
+        assert enc.encode(STAMP, boxes, scores, ids, class_ids=classes) == want
+    with pytest.raises(AdapterError, match="class ids"):
+        enc.encode(STAMP, np.ones((2, 4)), [1.0, 1.0], class_ids=["car"])
+    with pytest.raises(AdapterError, match="class_id .*NUL"):
+        enc.encode(STAMP, np.ones((1, 4)), [1.0], class_ids=["c\x00r"])
+
+
 def test_encoder_errors() -> None:
     enc = cdr.Detection2DArrayEncoder("camera")
     with pytest.raises(AdapterError, match="non-positive"):

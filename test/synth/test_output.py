@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from msg_adapters.camera import CameraCalibration
+from msg_adapters.cdr import Detection2DArrayEncoder
 from msg_adapters.factory import RosbagsFactory
 from msg_adapters.geometry import odometry_pose
 from msg_adapters.vision import detection_array_rows
@@ -18,7 +19,7 @@ from stmot_ros.synth.output import MotFolder, check_targets, encode_detections, 
 
 def test_detections_carry_classes_ids_and_world_positions() -> None:
     f = RosbagsFactory()
-    raw = encode_detections(f, 5_000, np.array([[10.0, 20.0, 4.0, 8.0], [0.0, 0.0, 2.0, 2.0]]), np.array([0.9, 1.0]),
+    raw = encode_detections(Detection2DArrayEncoder("camera"), 5_000, np.array([[10.0, 20.0, 4.0, 8.0], [0.0, 0.0, 2.0, 2.0]]), np.array([0.9, 1.0]),
                             ("car", "pedestrian"), ["7", "8"], np.array([[12.5, -3.0], [1.0, 2.0]]))
     msg = f.store.deserialize_cdr(raw, "vision_msgs/msg/Detection2DArray")
     rows = detection_array_rows(msg)
