@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from trackeval.metrics import CLEAR, HOTA, Identity
 
-from stmot_ros.errors import DatasetError, EvaluationError
+from stmot_ros.errors import DatasetError, EvaluationError, StmotError
 
 METRICS: tuple[str, ...] = ("HOTA", "MOTA", "MOTP", "IDF1", "MT", "ML", "FP", "FN", "IDS", "Frag")
 # HOTA's factors (detection, association, localisation accuracy; percent), reported beside METRICS
@@ -60,6 +60,7 @@ class EvaluationReport:
 
     sequences: dict[str, dict[str, float | int]]
     combined: dict[str, float | int]
+    warnings: list[str] = field(default_factory=list)  # e.g. incomplete results scored with allow_incomplete
 
     def to_json(self) -> dict[str, dict]:
         """``{"sequences": {name: {metric: value}}, "combined": {metric: value}}`` with plain Python numbers."""
@@ -220,16 +221,70 @@ def load_results(path: Path | str, num_frames: int) -> np.ndarray:
         raise EvaluationError(str(e)) from e
 
 
-def evaluate_folders(gt_paths: list[Path], results_dir: Path) -> EvaluationReport:
-    """Score ``results_dir/<sequence>.txt`` against the gt of every sequence found under ``gt_paths``.
+def _load_gt(gt_file: Path, num_frames: int, name: str) -> np.ndarray:
+    """The gt rows of ``gt_file``; EvaluationError when no box of it counts (empty, or every flag 0), since
+    every score against no ground truth is meaningless (TrackEval gives MOTA = -FP * 100)."""
+    from stmot_ros.mot15 import read_mot_file
 
-    Each gt path is a MOTChallenge sequence folder or a folder of them; a sequence without ``gt/gt.txt`` or
-    without a results file raises :class:`EvaluationError` naming it.
+    gt = read_mot_file(gt_file, kind="gt", num_frames=num_frames)
+    if len(gt) == 0:
+        raise EvaluationError(f"{gt_file}: empty ground truth (no rows) for sequence {name}: nothing to score "
+                              f"against")
+    if not (gt[:, 6].astype(np.int64) != 0).any():
+        raise EvaluationError(f"{gt_file}: every one of its {len(gt)} rows has flag (column 7) 0, which is "
+                              f"ignored: no ground truth for sequence {name} to score against")
+    return gt
+
+
+def _load_sequence_results(results_dir: Path, name: str, num_frames: int, allow_incomplete: bool,
+                           warnings: list[str], topic: str) -> np.ndarray:
+    """``results_dir/<name>.txt`` (refused when its ``.incomplete`` sidecar marks it, unless
+    ``allow_incomplete``), else the ``topic`` of the recorded bag ``results_dir/<name>/`` (refused when the
+    recording is incomplete, unless ``allow_incomplete``)."""
+    from stmot_ros.bags.completeness import read_sidecar
+    from stmot_ros.bags.writer import is_bag
+
+    res_file = results_dir / f"{name}.txt"
+    bag = results_dir / name
+    if res_file.is_file():
+        info = read_sidecar(res_file)
+        if info is not None:
+            if not allow_incomplete:
+                raise EvaluationError(f"{res_file}: results of an incomplete recording ({info.reason}): "
+                                      f"{info.counts()}; pass --allow-incomplete to score them anyway")
+            warnings.append(f"{res_file}: results of an incomplete recording ({info.reason}): {info.counts()}")
+        return load_results(res_file, num_frames)
+    if is_bag(bag):
+        from stmot_ros.bags.export import read_recording_rows
+
+        try:
+            rows, _count, _clock, _remap, info = read_recording_rows(bag, topic, allow_incomplete=allow_incomplete)
+        except StmotError as e:  # BagError: a damaged or incomplete bag, a missing topic
+            raise EvaluationError(str(e)) from None
+        if info is not None:
+            warnings.append(f"{bag}: an incomplete recording ({info.reason}): {info.counts()} on {topic}")
+        return rows
+    raise EvaluationError(f"{res_file}: no results for sequence {name} (neither {name}.txt nor a recorded bag "
+                          f"{name}/ in {results_dir})")
+
+
+def evaluate_folders(gt_paths: list[Path], results_dir: Path, *, allow_incomplete: bool = False,
+                     topic: str = "/tracks") -> EvaluationReport:
+    """Score the results of every sequence found under ``gt_paths`` against its gt.
+
+    Each gt path is a MOTChallenge sequence folder or a folder of them. A sequence's results are
+    ``results_dir/<sequence>.txt`` or, when there is none, the ``topic`` of the recorded bag
+    ``results_dir/<sequence>/`` (``stmot replay --record``). Results of an incomplete recording (the bag's
+    ``stmot.complete: "false"``, or the ``.txt.incomplete`` sidecar ``stmot export --allow-incomplete``
+    writes) are refused unless ``allow_incomplete``; then :attr:`EvaluationReport.warnings` says how many
+    frames are missing. A sequence without ``gt/gt.txt``, with an empty one, or without results raises
+    :class:`EvaluationError` naming the file.
     """
-    from stmot_ros.mot15 import MOTSequence, find_sequences, read_mot_file
+    from stmot_ros.mot15 import MOTSequence, find_sequences
 
     gt_by_seq: dict[str, tuple[np.ndarray, int]] = {}
     res_by_seq: dict[str, np.ndarray] = {}
+    warnings: list[str] = []
     if not Path(results_dir).is_dir():
         raise EvaluationError(f"{results_dir}: results folder not found")
     try:
@@ -238,11 +293,11 @@ def evaluate_folders(gt_paths: list[Path], results_dir: Path) -> EvaluationRepor
             gt_file = seq_dir / "gt" / "gt.txt"
             if not gt_file.is_file():
                 raise EvaluationError(f"{gt_file}: no ground truth for sequence {info.name}")
-            res_file = Path(results_dir) / f"{info.name}.txt"
-            if not res_file.is_file():
-                raise EvaluationError(f"{res_file}: no results for sequence {info.name}")
-            gt_by_seq[info.name] = (read_mot_file(gt_file, kind="gt", num_frames=info.length), info.length)
-            res_by_seq[info.name] = load_results(res_file, info.length)
+            gt_by_seq[info.name] = (_load_gt(gt_file, info.length, info.name), info.length)
+            res_by_seq[info.name] = _load_sequence_results(Path(results_dir), info.name, info.length,
+                                                           allow_incomplete, warnings, topic)
     except DatasetError as e:
         raise EvaluationError(str(e)) from e
-    return evaluate(gt_by_seq, res_by_seq)
+    report = evaluate(gt_by_seq, res_by_seq)
+    report.warnings.extend(warnings)
+    return report

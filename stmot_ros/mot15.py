@@ -13,7 +13,8 @@ File rows (comma separated, extra columns after the 7th are ignored):
 from __future__ import annotations
 
 import os
-import tempfile
+import sys
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,13 +24,17 @@ import cv2
 import numpy as np
 
 from stmot_ros.core.detection import Detections
-from stmot_ros.errors import DatasetError
+from stmot_ros.errors import DatasetError, ImageError
+from stmot_ros.textfile import write_text_atomic
 
 MotKind = Literal["det", "gt", "results"]
 _MIN_COLUMNS = {"det": 7, "gt": 6, "results": 7}
 _SEQINFO_KEYS = ("name", "imDir", "frameRate", "seqLength", "imWidth", "imHeight", "imExt")
 _IMAGE_EXTS = (".jpg", ".jpeg", ".png", ".bmp")
-DEFAULT_FRAME_RATE = 30.0  # Hz, of a sequence folder without seqinfo.ini
+DEFAULT_FRAME_RATE = 30.0  # Hz, assumed for a sequence folder without seqinfo.ini when no frame rate is given
+# libjpeg's reports of damaged data (libjpeg-turbo's wording): it decodes on and fills in what it lost
+_CORRUPT_REPORTS = ("Corrupt JPEG data", "Premature end of JPEG file")
+_DECODE_LOCK = threading.Lock()  # the decode's stderr redirection is process-wide: one decode at a time
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,7 @@ class SequenceInfo:
     height: int
     im_dir: str
     im_ext: str
+    frame_rate_assumed: bool = False  # no seqinfo.ini and no frame rate given: frame_rate is DEFAULT_FRAME_RATE
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,8 +134,12 @@ def _validate(path: Path, kind: str, arr: np.ndarray, linenos: np.ndarray, num_f
 def write_mot_results(path: Path | str, rows: Iterable[Iterable[float]] | np.ndarray) -> None:
     """Write tracker results ``frame,id,x,y,w,h,score,-1,-1,-1`` (boxes tlwh pixels, 2 decimals; score
     4 decimals), sorted by frame then id. ``rows`` is an (N, 7) array or an iterable of 7-tuples.
-    Rows the reader would reject (non-finite, frame < 1, w/h <= 0, ...) raise DatasetError. The file is
-    written to a temporary sibling and moved into place with ``os.replace``."""
+    Rows the reader would reject (non-finite, frame < 1, w/h <= 0, ...) raise DatasetError.
+
+    The file is written to a hidden temporary sibling, flushed to disk and moved into place with
+    ``os.replace``, so a failed write leaves the previous file (or none), never a truncated one. Its mode is
+    0666 less the umask, as for any file a program creates. A write that fails (no folder, no permission, disk
+    full, ``path`` is a folder, a device or a FIFO) raises OutputError naming ``path`` and the reason."""
     path = Path(path)
     try:
         arr = np.array(rows if isinstance(rows, np.ndarray) else [tuple(r) for r in rows], dtype=np.float64)
@@ -148,17 +158,11 @@ def write_mot_results(path: Path | str, rows: Iterable[Iterable[float]] | np.nda
     text = "".join(
         f"{int(f)},{int(i)},{x:.2f},{y:.2f},{w:.2f},{h:.2f},{s:.4f},-1,-1,-1\n" for f, i, x, y, w, h, s in arr.tolist()
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
+
+
+def _reason(e: OSError) -> str:
+    return e.strerror or str(e)
 
 
 def find_sequences(paths: Iterable[Path | str]) -> list[Path]:
@@ -238,19 +242,18 @@ def _images(seq: Path, im_dir: str, im_ext: str | None, source: Path) -> list[st
     return sorted(e.name for e in os.scandir(d) if e.is_file() and os.path.splitext(e.name)[1].lower() in exts)
 
 
-def _infer_info(seq: Path, frame_rate: float) -> SequenceInfo:
+def _infer_info(seq: Path, frame_rate: float | None) -> SequenceInfo:
     if not (seq / "img1").is_dir():
         raise DatasetError(f"{seq}: no seqinfo.ini and no img1/ image folder to infer the sequence from")
     names = _images(seq, "img1", None, seq)
     if not names:
         raise DatasetError(f"{seq / 'img1'}: no seqinfo.ini and no images to infer the sequence from")
     ext = os.path.splitext(names[0])[1]
-    first = seq / "img1" / names[0]
-    img = cv2.imread(str(first), cv2.IMREAD_COLOR)
-    if img is None:
-        raise DatasetError(f"{first}: cannot decode image")
+    img = read_image_file(seq / "img1" / names[0])
     count = sum(1 for n in names if n.endswith(ext))
-    return SequenceInfo(seq.name, seq, float(frame_rate), count, img.shape[1], img.shape[0], "img1", ext)
+    rate = DEFAULT_FRAME_RATE if frame_rate is None else float(frame_rate)
+    return SequenceInfo(seq.name, seq, rate, count, img.shape[1], img.shape[0], "img1", ext,
+                        frame_rate_assumed=frame_rate is None)
 
 
 def _group(arr: np.ndarray, length: int) -> list[np.ndarray]:
@@ -269,9 +272,12 @@ class MOTSequence:
         self._info, self._det, self._gt = info, detections, ground_truth
 
     @classmethod
-    def open(cls, path: Path | str, default_frame_rate: float = DEFAULT_FRAME_RATE) -> MOTSequence:
-        """Read ``seqinfo.ini`` (or infer size from the first image of ``img1/``, length from the image
-        count and ``default_frame_rate`` in Hz when it is missing), ``det/det.txt`` and ``gt/gt.txt``."""
+    def open(cls, path: Path | str, default_frame_rate: float | None = None) -> MOTSequence:
+        """Read ``seqinfo.ini``, ``det/det.txt`` and ``gt/gt.txt``.
+
+        Without ``seqinfo.ini`` the size comes from the first image of ``img1/``, the length from the image
+        count and the frame rate from ``default_frame_rate`` (Hz); when that is None too, the frame rate is
+        :data:`DEFAULT_FRAME_RATE` and ``info.frame_rate_assumed`` is True, for the caller to refuse or warn."""
         seq = Path(path)
         if not seq.is_dir():
             raise DatasetError(f"{seq}: sequence folder not found")
@@ -313,10 +319,69 @@ class MOTSequence:
 
     def read_image(self, frame: int) -> np.ndarray:
         """The frame as a BGR uint8 (H, W, 3) image; DatasetError naming the file if it cannot be read."""
-        p = self.image_path(frame)
-        if not p.is_file():
-            raise DatasetError(f"{p}: image file is missing")
-        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if img is None:
-            raise DatasetError(f"{p}: cannot decode image")
-        return img
+        return read_image_file(self.image_path(frame))
+
+
+def read_image_file(path: Path) -> np.ndarray:
+    """The image file ``path`` as a BGR uint8 (H, W, 3) image (:func:`decode_image`). DatasetError naming the
+    file when it is missing or unreadable, ImageError when it is truncated, corrupt or undecodable."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: image file is missing") from None
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot read image: {_reason(e)}") from None
+    return decode_image(data, path)
+
+
+def decode_image(data: bytes | bytearray | memoryview, source: Path | str) -> np.ndarray:
+    """Decode an image file's bytes (JPEG, PNG, ... as OpenCV reads them) into BGR uint8 (H, W, 3).
+
+    ImageError naming ``source`` when the file cannot be decoded, when a JPEG does not end with its
+    end-of-image marker (truncated: libjpeg would fill the rest in grey), and when libjpeg reports damaged
+    data while decoding ("Corrupt JPEG data: ...", "Premature end of JPEG file"). libjpeg reports those as
+    warnings on stderr only and decodes on, and OpenCV passes nothing on, so the decode runs with stderr
+    redirected to a pipe (:func:`_imdecode_reporting`). Not detected: damage that still decodes in step (a
+    flipped bit in a coefficient, bytes that happen to form valid codes): a JPEG carries no checksum.
+    """
+    view = memoryview(data)
+    if view[:2] == b"\xff\xd8" and view[-2:] != b"\xff\xd9":
+        raise ImageError(f"{source}: truncated JPEG (no end-of-image marker)")
+    img, printed = _imdecode_reporting(np.frombuffer(view, np.uint8))
+    lines = [line.decode("utf-8", "replace").strip() for line in printed.splitlines() if line.strip()]
+    if img is None:
+        raise ImageError(f"{source}: cannot decode image" + (f" ({lines[0]})" if lines else ""))
+    damage = [line for line in lines if line.startswith(_CORRUPT_REPORTS)]
+    if damage:
+        raise ImageError(f"{source}: corrupt image data ({damage[0]})")
+    if printed:  # other messages of the codecs are not this function's to swallow
+        os.write(2, printed)
+    return img
+
+
+def _imdecode_reporting(buf: np.ndarray) -> tuple[np.ndarray | None, bytes]:
+    """``cv2.imdecode(buf, IMREAD_COLOR)`` and what the codecs printed on stderr meanwhile (at most 64 KiB).
+    Without a usable stderr the decode runs unobserved."""
+    with _DECODE_LOCK:
+        sys.stderr.flush()  # text Python still buffers must not end up in the pipe
+        try:
+            saved = os.dup(2)
+        except OSError:
+            return cv2.imdecode(buf, cv2.IMREAD_COLOR), []
+        r, w = os.pipe()
+        try:
+            os.set_blocking(r, False)
+            os.set_blocking(w, False)  # a flood of messages is cut, never blocks the decoder
+            os.dup2(w, 2)
+            try:
+                img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+            finally:
+                os.dup2(saved, 2)
+            try:
+                printed = os.read(r, 1 << 16)
+            except BlockingIOError:
+                printed = b""
+        finally:
+            for fd in (r, w, saved):
+                os.close(fd)
+    return img, printed

@@ -1,9 +1,12 @@
 """Run the tracker over MOTChallenge sequences: the library behind ``stmot track`` and ``stmot bench``.
 
-Typed functions with no printing; the CLI adds progress bars and tables.
+Typed functions with no printing; the CLI adds progress bars and tables. Output problems (``-o`` a file, no
+permission, disk full, ``<sequence>.txt`` a folder) raise OutputError naming the path; results are written
+atomically (:func:`stmot_ros.mot15.write_mot_results`), so a failed sequence leaves the earlier ones intact.
 """
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from dataclasses import dataclass
@@ -16,8 +19,9 @@ from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.track import TrackOutput
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
+from stmot_ros.errors import DatasetError, ImageError, OutputError
 from stmot_ros.mot15 import MOTSequence, write_mot_results
-from stmot_ros.sidecar import load_sidecar
+from stmot_ros.sidecar import Sidecar, load_sidecar
 
 
 def needs_images(cfg: TrackerConfig) -> bool:
@@ -27,13 +31,15 @@ def needs_images(cfg: TrackerConfig) -> bool:
 
 @dataclass(frozen=True)
 class TrackRun:
-    """Result of tracking one sequence: MOTChallenge rows (K, 7) frame,id,x,y,w,h,score and timing."""
+    """Result of tracking one sequence: MOTChallenge rows (K, 7) frame,id,x,y,w,h,score and timing;
+    ``bad_images`` the (frame, reason) of images tracked without image features (``skip_bad_images``)."""
 
     name: str
     rows: np.ndarray
     frames: int
     tracker_seconds: float
     total_seconds: float
+    bad_images: tuple[tuple[int, str], ...] = ()
 
     @property
     def fps(self) -> float:
@@ -43,23 +49,39 @@ class TrackRun:
 
 def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
                    on_frame: Callable[[int], None] | None = None,
-                   images: dict[int, np.ndarray] | None = None, calibrate: bool = True) -> TrackRun:
+                   images: dict[int, np.ndarray] | None = None, calibrate: bool = True,
+                   skip_bad_images: bool = False,
+                   on_bad_image: Callable[[int, str], None] | None = None) -> TrackRun:
     """Track every frame of ``seq``; images are decoded on the fly unless ``images`` holds them already.
 
     With ``calibrate`` and a calibration sidecar in the folder (:mod:`stmot_ros.sidecar`), frames carry the
-    camera model and ego pose, so the tracker places detections in the world and applies the safe distance.
+    camera model and ego pose, so the tracker places detections in the world and applies the safe distance;
+    the sidecar's odometry is placed in time by the frame rate, so a sequence whose frame rate was assumed
+    (no ``seqinfo.ini``, none given) raises DatasetError then. An image that is truncated, corrupt or
+    undecodable raises ImageError naming the file, or with ``skip_bad_images`` that frame is tracked without
+    image features (motion only), ``on_bad_image(frame, reason)`` is called and the run lists it.
     """
     tracker = Tracker(cfg)
     lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
     use_images = needs_images(cfg)
-    side = load_sidecar(seq.info.path, seq.info.frame_rate) if calibrate else None
+    side = _sidecar(seq) if calibrate else None
     rows: list[tuple[float, ...]] = []
+    bad: list[tuple[int, str]] = []
     tracker_time = 0.0
     t_start = time.perf_counter()
     for frame in seq.frames():
         image = None
-        if use_images:
-            image = images[frame] if images is not None else seq.read_image(frame)
+        if use_images and images is not None:
+            image = images[frame]
+        elif use_images:
+            try:
+                image = seq.read_image(frame)
+            except ImageError as e:
+                if not skip_bad_images:
+                    raise
+                bad.append((frame, str(e)))
+                if on_bad_image is not None:
+                    on_bad_image(frame, str(e))
         t0 = time.perf_counter()
         camera, pose = (side.camera, side.pose(frame)) if side is not None else (None, None)
         tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
@@ -71,7 +93,15 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
     _add_rows(rows, lagged.flush())
     total = time.perf_counter() - t_start
     arr = np.array(rows, dtype=np.float64).reshape(-1, 7)
-    return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total)
+    return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total, tuple(bad))
+
+
+def _sidecar(seq: MOTSequence) -> Sidecar | None:
+    side = load_sidecar(seq.info.path, seq.info.frame_rate)
+    if side is not None and seq.info.frame_rate_assumed:
+        raise DatasetError(f"{seq.info.path / 'seqinfo.ini'}: missing, and the frame rate places the odometry "
+                           f"of {seq.info.path / 'odom.csv'} in time: give the frame rate (--frame-rate)")
+    return side
 
 
 def _add_rows(rows: list[tuple[float, ...]], due: list[tuple[int, list[TrackOutput]]]) -> None:
@@ -80,10 +110,32 @@ def _add_rows(rows: list[tuple[float, ...]], due: list[tuple[int, list[TrackOutp
             rows.append((frame, o.track_id, *o.box, o.score))
 
 
+def prepare_output(out_dir: Path) -> None:
+    """Create the results folder ``out_dir`` (and its parents) and check that files can be made in it, so
+    that a bad ``-o`` fails before any tracking. OutputError naming the folder otherwise."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"{out_dir}: is a file, not a folder to write <sequence>.txt results into")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{out_dir}: cannot create the results folder: {e.strerror or e}") from e
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise OutputError(f"{out_dir}: no permission to write in the results folder")
+
+
+def results_path(out_dir: Path, name: str) -> Path:
+    """``out_dir/<name>.txt``; OutputError when something other than a file is in its place."""
+    path = out_dir / f"{name}.txt"
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{path}: is a folder (or not a regular file), not a results file")
+    return path
+
+
 def save_run(run: TrackRun, out_dir: Path) -> Path:
-    """Write ``out_dir/<sequence>.txt`` in MOTChallenge format; returns the path."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"{run.name}.txt"
+    """Write ``out_dir/<sequence>.txt`` in MOTChallenge format atomically; returns the path. OutputError
+    naming the path when it cannot be written (the previous file, if any, is left as it was)."""
+    prepare_output(out_dir)
+    path = results_path(out_dir, run.name)
     write_mot_results(path, run.rows)
     return path
 

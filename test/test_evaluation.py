@@ -234,3 +234,72 @@ def test_mot15_largest_sequence_against_itself_is_perfect(mot15: Path) -> None:
     m = evaluate_sequence(gt, gt, n)
     assert m["MOTA"] == pytest.approx(100.0) and m["IDF1"] == pytest.approx(100.0)
     assert (m["FP"], m["FN"], m["IDS"]) == (0, 0, 0)
+
+
+def _sequence(root: Path) -> Path:
+    from test.bags.conftest import write_sequence
+
+    return write_sequence(root / "data", frames=6)
+
+
+def test_empty_ground_truth_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from stmot_ros.cli import main
+    from stmot_ros.evaluation import evaluate_folders
+
+    seq = _sequence(tmp_path)
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "SEQ-01.txt").write_text((seq / "gt" / "gt.txt").read_text())
+    gt_file = seq / "gt" / "gt.txt"
+    gt_file.write_text("")  # was: COMBINED MOTA -1100 (a score against nothing)
+    with pytest.raises(EvaluationError, match=f"{gt_file}: empty ground truth"):
+        evaluate_folders([seq], results)
+    assert main(["eval", "--gt", str(seq), "--results", str(results)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert str(gt_file) in line and "empty ground truth" in line
+    gt_file.write_text("1,1,1,2,12,22,0,-1,-1,-1\n2,1,1,2,12,22,0,-1,-1,-1\n")
+    with pytest.raises(EvaluationError, match="every one of its 2 rows has flag"):
+        evaluate_folders([seq], results)
+
+
+def test_results_of_an_incomplete_recording_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from stmot_ros.bags.completeness import Incomplete, write_sidecar
+    from stmot_ros.cli import main
+    from stmot_ros.evaluation import evaluate_folders
+
+    seq = _sequence(tmp_path)
+    results = tmp_path / "results"
+    results.mkdir()
+    res = results / "SEQ-01.txt"
+    res.write_text("".join(ln + "\n" for ln in (seq / "gt" / "gt.txt").read_text().splitlines()[:8]))
+    write_sidecar(res, Incomplete("bags/rec", "/tracks", "the node went away", 6, 4))
+    with pytest.raises(EvaluationError, match=r"incomplete recording \(the node went away\): 4 of 6 frames "
+                                              r"\(2 missing\); pass --allow-incomplete"):
+        evaluate_folders([seq], results)
+    assert main(["eval", "--gt", str(seq), "--results", str(results)]) == 2
+    capsys.readouterr()
+    assert main(["eval", "--gt", str(seq), "--results", str(results), "--allow-incomplete"]) == 0
+    cap = capsys.readouterr()
+    assert "warning:" in cap.err and "4 of 6 frames (2 missing)" in cap.err and "SEQ-01" in cap.out
+
+
+def test_a_recorded_bag_serves_as_results(tmp_path: Path) -> None:
+    from stmot_ros.bags import convert_sequence
+    from stmot_ros.evaluation import evaluate_folders
+
+    seq = _sequence(tmp_path)
+    results = tmp_path / "results"
+    bag = convert_sequence(seq, results).bag  # results/SEQ-01/: its /ground_truth stands for /tracks here
+    report = evaluate_folders([seq], results, topic="/ground_truth")
+    m = report.sequences["SEQ-01"]
+    assert (m["FN"], m["IDS"], m["FP"]) == (0, 0, 6) and report.warnings == []  # the flag-0 object is an FP
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("  custom_data:\n", "  custom_data:\n    stmot.complete: 'false'\n"
+                                             "    stmot.incomplete_reason: timeout\n"))
+    with pytest.raises(EvaluationError, match=r"incomplete recording \(timeout\).*--allow-incomplete"):
+        evaluate_folders([seq], results, topic="/ground_truth")
+    report = evaluate_folders([seq], results, topic="/ground_truth", allow_incomplete=True)
+    (warning,) = report.warnings
+    assert "incomplete recording (timeout): 6 of 6 frames (0 missing) on /ground_truth" in warning
+    with pytest.raises(EvaluationError, match="no results for sequence SEQ-01"):
+        evaluate_folders([seq], tmp_path / "data")

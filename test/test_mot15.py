@@ -8,12 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from stmot_ros.errors import DatasetError
+from stmot_ros.errors import DatasetError, ImageError, OutputError
 from stmot_ros.mot15 import (
+    DEFAULT_FRAME_RATE,
     Detections,
     GroundTruth,
     MOTSequence,
     SequenceInfo,
+    decode_image,
     find_sequences,
     read_mot_file,
     write_mot_results,
@@ -175,6 +177,19 @@ def test_missing_seqinfo_is_inferred(tmp_path: Path) -> None:
     assert sorted(seq.detections) == [1, 2, 3, 4]
 
 
+def test_missing_seqinfo_without_a_frame_rate_is_flagged_as_assumed(tmp_path: Path) -> None:
+    seq = MOTSequence.open(make_seq(tmp_path, name="NOINI", n=3, seqinfo=None))
+    assert seq.info.frame_rate == DEFAULT_FRAME_RATE and seq.info.frame_rate_assumed
+    assert not MOTSequence.open(make_seq(tmp_path, name="INI", n=3)).info.frame_rate_assumed
+
+
+def test_missing_seqinfo_with_a_bad_first_image(tmp_path: Path) -> None:
+    root = make_seq(tmp_path, name="NOINI", n=3, seqinfo=None)
+    (root / "img1" / "000001.jpg").write_bytes((root / "img1" / "000001.jpg").read_bytes()[:-40])
+    with pytest.raises(ImageError, match=r"000001\.jpg: truncated JPEG"):
+        MOTSequence.open(root)
+
+
 def test_missing_seqinfo_and_images(tmp_path: Path) -> None:
     (tmp_path / "S" / "det").mkdir(parents=True)
     with pytest.raises(DatasetError, match="no seqinfo.ini and no img1"):
@@ -203,6 +218,67 @@ def test_read_image_and_errors(tmp_path: Path) -> None:
         seq.read_image(3)
     with pytest.raises(DatasetError, match="frame 4 outside 1..3"):
         seq.read_image(4)
+
+
+def _jpeg(seed: int = 5) -> bytes:
+    img = np.random.default_rng(seed).integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    return cv2.imencode(".jpg", img)[1].tobytes()
+
+
+def _zero_scan(data: bytes, count: int = 16) -> bytes:
+    sos = data.index(b"\xff\xda")
+    start = sos + 2 + int.from_bytes(data[sos + 2:sos + 4], "big")
+    mid = (start + len(data) - 2) // 2
+    return data[:mid] + bytes(count) + data[mid + count:]
+
+
+def test_decode_image_finds_truncated_and_corrupt_jpegs(capfd: pytest.CaptureFixture[str]) -> None:
+    data = _jpeg()
+    assert decode_image(data, "good.jpg").shape == (48, 64, 3)
+    assert decode_image(memoryview(bytearray(data)), "good.jpg").shape == (48, 64, 3)
+    cases = {
+        "cut.jpg": (data[: len(data) // 2], r"cut\.jpg: truncated JPEG \(no end-of-image marker\)"),
+        # cut, then an end marker: libjpeg fills the rest in grey and says so only on stderr
+        "cut-eoi.jpg": (data[: len(data) // 2] + b"\xff\xd9", r"cut-eoi\.jpg: corrupt image data \(Corrupt JPEG data"),
+        "zeroed.jpg": (_zero_scan(data), r"zeroed\.jpg: corrupt image data \(Corrupt JPEG data"),
+        "junk.jpg": (b"not an image at all", r"junk\.jpg: cannot decode image"),
+    }
+    for name, (bad, message) in cases.items():
+        with pytest.raises(ImageError, match=message):
+            decode_image(bad, name)
+    assert "Corrupt JPEG" not in capfd.readouterr().err  # the decoder's reports are in the errors, not on stderr
+
+
+def test_decode_image_png_and_what_it_cannot_see() -> None:
+    png = cv2.imencode(".png", np.full((20, 30, 3), 9, np.uint8))[1].tobytes()
+    assert decode_image(png, "a.png").shape == (20, 30, 3)
+    with pytest.raises(ImageError, match=r"a\.png: cannot decode image"):
+        decode_image(png[:-20], "a.png")
+    # single flipped bits in the image data: some put the decoder out of step (reported), the others decode to
+    # other pixels without a report. Those are not detected: a JPEG carries no checksum.
+    data = _jpeg()
+    good = decode_image(data, "good.jpg")
+    reported = silent = 0
+    for i in range(data.index(b"\xff\xda") + 20, len(data) - 2, 37):
+        flipped = bytearray(data)
+        flipped[i] ^= 0x01
+        try:
+            silent += int((decode_image(bytes(flipped), "flip.jpg") != good).any())
+        except ImageError:
+            reported += 1
+    assert reported > 0 and silent > 0
+
+
+def test_read_image_names_a_truncated_or_corrupt_file(tmp_path: Path) -> None:
+    root = make_seq(tmp_path)
+    (root / "img1" / "000001.jpg").write_bytes(_jpeg()[:-100])
+    (root / "img1" / "000002.jpg").write_bytes(_zero_scan(_jpeg()))
+    seq = MOTSequence.open(root)
+    with pytest.raises(ImageError, match=r"000001\.jpg: truncated JPEG"):
+        seq.read_image(1)
+    with pytest.raises(ImageError, match=r"000002\.jpg: corrupt image data"):
+        seq.read_image(2)
+    assert issubclass(ImageError, DatasetError)
 
 
 # --- find_sequences ----------------------------------------------------------------------------------------
@@ -264,10 +340,32 @@ def test_write_is_atomic_on_crash(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
         raise OSError("disk on fire")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError, match="disk on fire"):
+    with pytest.raises(OutputError, match=r"r\.txt: cannot write results: disk on fire"):
         write_mot_results(out, [(1, 1, 0, 0, 5, 5, 1.0), (2, 1, 0, 0, 5, 5, 1.0)])
     assert out.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["r.txt"]
+
+
+def test_write_honours_the_umask(tmp_path: Path) -> None:
+    old = os.umask(0o022)
+    try:
+        write_mot_results(tmp_path / "r.txt", [(1, 1, 0, 0, 5, 5, 1.0)])
+    finally:
+        os.umask(old)
+    assert (tmp_path / "r.txt").stat().st_mode & 0o777 == 0o644
+
+
+def test_write_failures_name_the_file(tmp_path: Path) -> None:
+    (tmp_path / "d.txt").mkdir()
+    with pytest.raises(OutputError, match=r"d\.txt: is a folder, not a results file"):
+        write_mot_results(tmp_path / "d.txt", [(1, 1, 0, 0, 5, 5, 1.0)])
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OutputError, match=r"f/r\.txt: cannot write results: "):
+        write_mot_results(tmp_path / "f" / "r.txt", [(1, 1, 0, 0, 5, 5, 1.0)])
+    os.mkfifo(tmp_path / "fifo.txt")  # what is not a regular file is never replaced (a device, as root)
+    with pytest.raises(OutputError, match=r"fifo\.txt: is not a regular file"):
+        write_mot_results(tmp_path / "fifo.txt", [(1, 1, 0, 0, 5, 5, 1.0)])
+    assert not (tmp_path / "fifo.txt").is_file()
 
 
 # --- real data ---------------------------------------------------------------------------------------------

@@ -32,8 +32,8 @@ from decimal import Decimal, InvalidOperation
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
-import cv2
 import numpy as np
 
 from msg_adapters import cdr
@@ -48,8 +48,8 @@ from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.odom import frame_poses, read_odom_csv
 from stmot_ros.bags.source import Source, compressed_format, image_size, open_source
 from stmot_ros.bags.writer import BagWriter
-from stmot_ros.errors import DatasetError
-from stmot_ros.mot15 import find_sequences
+from stmot_ros.errors import DatasetError, ImageError
+from stmot_ros.mot15 import decode_image, find_sequences
 
 NS = 1_000_000_000
 DEFAULT_START_NS = 1_420_070_400 * NS  # 2015-01-01T00:00:00Z (the year of MOT15)
@@ -67,21 +67,23 @@ class ConvertOptions:
     mount_height: float = 1.5           # camera above base_link (m)
     pitch_deg: float = 0.0              # camera pitch, positive looking down (deg)
     start_ns: int = DEFAULT_START_NS    # stamp of frame 1
-    skip_bad_frames: bool = False       # warn and skip a bad frame instead of failing
+    skip_bad_frames: bool = False       # warn and skip a bad frame (any problem) instead of failing
+    skip_bad_images: bool = False       # warn and skip a frame whose image is truncated or corrupt
     overwrite: bool = False             # replace an existing output bag
     verify_images: bool = False         # fully decode every passed-through image (slower)
     fsync: bool = False                 # flush the bag to disk before it is moved into place
-    default_frame_rate: float = 30.0    # Hz, for sequences without seqinfo.ini
+    default_frame_rate: float | None = None  # Hz, for sequences without seqinfo.ini (required for those)
 
     def __post_init__(self) -> None:
         for name in ("hfov_deg", "mount_height", "pitch_deg", "default_frame_rate"):
-            if not math.isfinite(float(getattr(self, name))):
-                raise BagError(f"{name}={getattr(self, name)!r}: must be finite")
+            value = getattr(self, name)
+            if value is not None and not math.isfinite(float(value)):
+                raise BagError(f"{name}={value!r}: must be finite")
         if not 0.0 < self.hfov_deg < 180.0:
             raise BagError(f"hfov_deg={self.hfov_deg}: must be in (0, 180)")
         if not abs(self.pitch_deg) < 90.0:
             raise BagError(f"pitch_deg={self.pitch_deg}: must be in (-90, 90)")
-        if not self.default_frame_rate > 0:
+        if self.default_frame_rate is not None and not self.default_frame_rate > 0:
             raise BagError(f"default_frame_rate={self.default_frame_rate}: must be > 0")
         if isinstance(self.start_ns, bool) or not isinstance(self.start_ns, int) or not 0 <= self.start_ns < 2**31 * NS:
             raise BagError(f"start_ns={self.start_ns!r}: must be integer ns in [0, 2**31 s)")
@@ -205,13 +207,16 @@ def convert_sequence(path: Path | str, out_dir: Path | str, options: ConvertOpti
 
     ``on_start(name, frames)`` is called once the sequence is open, ``on_frame(frame)`` after each frame
     (written or skipped) and ``on_warning(text)`` for each skipped frame or ignored input. Raises BagError
-    (file and line, or frame, named) for bad input unless ``options.skip_bad_frames`` makes it a skipped
-    frame, and if the bag exists without ``options.overwrite``. The bag appears only when complete.
+    (file and line, or frame, named) for bad input unless ``options.skip_bad_frames`` (any bad frame) or
+    ``options.skip_bad_images`` (a truncated or corrupt image) makes it a skipped frame, and if the bag exists
+    without ``options.overwrite``. A sequence without ``seqinfo.ini`` needs ``options.default_frame_rate``
+    (the bag's clock). The bag appears only when complete.
     """
     t0 = time.perf_counter()
     path = Path(path)
     warn: Callback = on_warning or (lambda _msg: None)
-    writer = BagWriter(Path(out_dir) / (bag_name or path.name), overwrite=options.overwrite, fsync=options.fsync)
+    writer = BagWriter(Path(out_dir) / (bag_name or path.name), overwrite=options.overwrite, fsync=options.fsync,
+                       on_warning=warn)
     writer.check_target()
     job = _prepare(path, options, warn)
     info = job.source.seq.info
@@ -274,10 +279,12 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
         stamp = job.stamps[i]
         problem = job.source.bad_frames.get(k)
         image = pixels = None
+        damaged = False
         if problem is None:
-            problem, image, pixels = _load_image(seq.image_path(k), fmt, info.width, info.height, decode, room)
+            problem, damaged, image, pixels = _load_image(seq.image_path(k), fmt, info.width, info.height,
+                                                          decode, room)
         if problem is not None:
-            if not options.skip_bad_frames:
+            if not (options.skip_bad_frames or (damaged and options.skip_bad_images)):
                 raise BagError(f"frame {k}: {problem}")
             skipped.append(SkippedFrame(k, problem))
             warn(f"frame {k} skipped: {problem}")
@@ -309,12 +316,23 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
     return skipped, image_bytes
 
 
-def _load_image(path: Path, fmt: str | None, width: int, height: int, decode: bool,
-                room: int = 0) -> tuple[str | None, bytearray | None, np.ndarray | None]:
-    """(problem, buffer, pixels) of one frame's image file. ``buffer`` holds ``room`` free bytes and then the
-    file, read into it once, so that the message (a CDR prefix, then the file) needs no copy of the file. The
-    file's headers and end marker are checked (:func:`~stmot_ros.bags.source.image_size`); with ``decode`` it
-    is decoded into ``pixels`` (BGR). A problem names the file."""
+class _Image(NamedTuple):
+    """One frame's image file: ``problem`` naming the file (None when good), ``damaged`` when the problem is
+    the file's content (truncated, corrupt, undecodable), ``buffer`` and ``pixels`` as :func:`_load_image`
+    says."""
+
+    problem: str | None
+    damaged: bool = False
+    buffer: bytearray | None = None
+    pixels: np.ndarray | None = None
+
+
+def _load_image(path: Path, fmt: str | None, width: int, height: int, decode: bool, room: int = 0) -> _Image:
+    """One frame's image file. ``buffer`` holds ``room`` free bytes and then the file, read into it once, so
+    that the message (a CDR prefix, then the file) needs no copy of the file. The file's headers and end
+    marker are checked (:func:`~stmot_ros.bags.source.image_size`); with ``decode`` it is decoded into
+    ``pixels`` (BGR) by :func:`stmot_ros.mot15.decode_image`, which also catches the damage libjpeg reports
+    while decoding."""
     try:
         with open(path, "rb", buffering=0) as f:
             size = os.fstat(f.fileno()).st_size
@@ -322,27 +340,28 @@ def _load_image(path: Path, fmt: str | None, width: int, height: int, decode: bo
             got = f.readinto(memoryview(buf)[room:])
             more = f.read(1)  # nothing past the size fstat gave
     except FileNotFoundError:
-        return f"{path}: image file is missing", None, None
+        return _Image(f"{path}: image file is missing")
     except OSError as e:
-        return f"{path}: cannot read image: {e.strerror or e}", None, None
+        return _Image(f"{path}: cannot read image: {e.strerror or e}")
     if got != size or more:
-        return f"{path}: image file changed size while being read (fstat said {size} bytes)", None, None
+        return _Image(f"{path}: image file changed size while being read (fstat said {size} bytes)")
     data = memoryview(buf)[room:]
     if fmt is not None:
         try:
             w, h = image_size(data, fmt)
         except ValueError as e:
-            return f"{path}: {e}", None, None
+            return _Image(f"{path}: {e}", damaged=True)
         if (w, h) != (width, height):
-            return f"{path}: image is {w}x{h} but seqinfo.ini says {width}x{height}", None, None
+            return _Image(f"{path}: image is {w}x{h} but seqinfo.ini says {width}x{height}")
     if not decode:
-        return None, buf, None
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if img is None:
-        return f"{path}: cannot decode image", None, None
+        return _Image(None, buffer=buf)
+    try:
+        img = decode_image(data, path)
+    except ImageError as e:
+        return _Image(str(e), damaged=True)
     if img.shape[:2] != (height, width):
-        return f"{path}: image is {img.shape[1]}x{img.shape[0]} but seqinfo.ini says {width}x{height}", None, None
-    return None, buf, img
+        return _Image(f"{path}: image is {img.shape[1]}x{img.shape[0]} but seqinfo.ini says {width}x{height}")
+    return _Image(None, buffer=buf, pixels=img)
 
 
 def convert(paths: Iterable[Path | str], out_dir: Path | str, options: ConvertOptions = ConvertOptions(), *,

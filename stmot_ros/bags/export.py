@@ -15,11 +15,14 @@ written. Rows are sorted by frame, then id. The file is written atomically.
 The bag may be of any format :class:`BagReader` reads (rosbag2 folder, lone ``.mcap`` / ``.db3`` file, ROS 1
 ``.bag``); without stmot's ``custom_data`` (a lone file, a ROS 1 bag, a bag rewritten by rosbags-convert), the
 clock comes from the ``/camera/camera_info`` stamps, which gives the same frames for a bag of ``stmot convert``.
+
+An incomplete recording (``custom_data`` ``stmot.complete: "false"``: a replay that did not finish, a bag
+recovered by ``stmot reindex``; see :mod:`stmot_ros.bags.completeness`) is refused with its reason and how
+many of the expected frames it holds, unless ``allow_incomplete``: then the rows are written, the result says
+how many frames are missing, and the sidecar ``OUT.incomplete`` marks the file for ``stmot eval``.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,8 +30,10 @@ import numpy as np
 
 from msg_adapters.errors import AdapterError
 from msg_adapters.vision import DETECTION_ARRAY, detection_array_rows
+from stmot_ros.bags.completeness import Incomplete, incomplete_from, remove_sidecar, write_sidecar
 from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.reader import BagReader, FrameClock
+from stmot_ros.textfile import write_text_atomic
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,7 @@ class ExportResult:
     rows: int
     clock: FrameClock
     remapped_ids: dict[str, int] = field(default_factory=dict)
+    incomplete: Incomplete | None = None  # set when an incomplete recording was exported (allow_incomplete)
 
 
 def _fmt(v: float) -> str:
@@ -50,7 +56,30 @@ def read_topic_rows(bag: Path | str, topic: str, *, frame_rate: float | None = N
                     tolerance: float = 0.25) -> tuple[np.ndarray, int, FrameClock, dict[str, int]]:
     """(rows (N, 7) float64 frame, id, x, y, w, h, score sorted by frame then id; messages read; the clock;
     non-integer ids -> the numbers given to them). BagError names the topic and stamp of a bad message."""
+    rows, count, clock, remap, _custom = _read_topic(bag, topic, frame_rate=frame_rate, start_ns=start_ns,
+                                                     tolerance=tolerance)
+    return rows, count, clock, remap
+
+
+def read_recording_rows(bag: Path | str, topic: str, *, allow_incomplete: bool = False,
+                        frame_rate: float | None = None, start_ns: int | None = None,
+                        tolerance: float = 0.25) -> tuple[np.ndarray, int, FrameClock, dict[str, int],
+                                                          Incomplete | None]:
+    """:func:`read_topic_rows` plus the recording's completeness: BagError naming the bag, the reason and the
+    frames present when it is incomplete and not ``allow_incomplete``."""
+    rows, count, clock, remap, custom = _read_topic(bag, topic, frame_rate=frame_rate, start_ns=start_ns,
+                                                    tolerance=tolerance)
+    info = incomplete_from(custom, bag=bag, topic=topic, frames_present=count)
+    if info is not None and not allow_incomplete:
+        raise BagError(f"{bag}: an incomplete recording ({info.reason}): {info.counts()} on {topic}; pass "
+                       f"--allow-incomplete to use it anyway")
+    return rows, count, clock, remap, info
+
+
+def _read_topic(bag: Path | str, topic: str, *, frame_rate: float | None, start_ns: int | None,
+                tolerance: float) -> tuple[np.ndarray, int, FrameClock, dict[str, int], dict[str, str]]:
     with BagReader(bag) as reader:
+        custom = reader.custom_data
         topics = reader.topics
         if topic not in topics:
             raise BagError(f"{bag}: no topic {topic} (topics: {', '.join(sorted(topics)) or 'none'})")
@@ -102,7 +131,7 @@ def read_topic_rows(bag: Path | str, topic: str, *, frame_rate: float | None = N
         if dup.any():
             i = int(np.argmax(dup))
             raise BagError(f"{bag}: {topic}: id {int(tracked[i, 1])} appears twice in frame {int(tracked[i, 0])}")
-    return arr, count, clock, remap
+    return arr, count, clock, remap, custom
 
 
 def _is_int(s: str) -> bool:
@@ -115,26 +144,19 @@ def write_rows(path: Path | str, rows: np.ndarray) -> None:
     path = Path(path)
     text = "".join(f"{int(f)},{int(i)},{_fmt(x)},{_fmt(y)},{_fmt(w)},{_fmt(h)},{_fmt(s)},-1,-1,-1\n"
                    for f, i, x, y, w, h, s in rows.tolist())
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as e:
-        raise BagError(f"{path}: cannot write: {e}") from e
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException as e:
-        Path(tmp).unlink(missing_ok=True)
-        if isinstance(e, OSError):
-            raise BagError(f"{path}: cannot write: {e}") from e
-        raise
+    write_text_atomic(path, text)
 
 
 def export_topic(bag: Path | str, topic: str, out: Path | str, *, frame_rate: float | None = None,
-                 start_ns: int | None = None, tolerance: float = 0.25) -> ExportResult:
+                 start_ns: int | None = None, tolerance: float = 0.25,
+                 allow_incomplete: bool = False) -> ExportResult:
     """Export ``topic`` of ``bag`` to the MOTChallenge file ``out`` (see the module docstring)."""
-    rows, count, clock, remap = read_topic_rows(bag, topic, frame_rate=frame_rate, start_ns=start_ns,
-                                                tolerance=tolerance)
+    rows, count, clock, remap, info = read_recording_rows(bag, topic, allow_incomplete=allow_incomplete,
+                                                          frame_rate=frame_rate, start_ns=start_ns,
+                                                          tolerance=tolerance)
     write_rows(out, rows)
-    return ExportResult(topic, Path(out), count, len(rows), clock, remap)
+    if info is not None:
+        write_sidecar(out, info)
+    else:
+        remove_sidecar(out)
+    return ExportResult(topic, Path(out), count, len(rows), clock, remap, info)

@@ -4,11 +4,18 @@ A rosbag2 folder is summarized from its ``metadata.yaml`` (a file inside the fol
 ``.mcap`` or ``.db3`` file and a ROS 1 ``.bag`` file from their own index, read with rosbags (storage id
 ``mcap``, ``sqlite3`` or ``rosbag1``; a ROS 1 bag's serialization format is ``ros1``; type names as rosbags
 gives them, e.g. ``sensor_msgs/msg/Image``). :func:`locate_bag` tells which of these a path is.
+
+Every MCAP file's summary section is read too (:func:`stmot_ros.bags.integrity.read_summary`, its CRC
+checked): an empty, truncated (no footer) or corrupted file is a :class:`~stmot_ros.bags.integrity.Damage`
+naming the file and byte offset. The message counts, start and duration shown are the file's statistics;
+:attr:`BagInfo.notes` says when they differ from ``metadata.yaml``, when a file has no summary (counts from
+``metadata.yaml`` then), and when the recording is marked incomplete. Reading every record is ``stmot info
+--check`` (:mod:`stmot_ros.bags.check`).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +52,7 @@ class BagInfo:
     message_count: int
     topics: tuple[TopicSummary, ...]
     custom_data: dict[str, str] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def end_ns(self) -> int:
@@ -118,8 +126,50 @@ def bag_info(path: Path | str) -> BagInfo:
     missing or malformed field, or why the file cannot be read."""
     loc = locate_bag(path)
     if loc.format == "rosbag2":
-        return _metadata_info(loc.path)
-    return _index_info(Path(path), loc)
+        info = _metadata_info(loc.path)
+        if info.storage_id == "mcap":
+            info = _with_mcap_summaries(info)
+    else:
+        if loc.format == "mcap":
+            from stmot_ros.bags.integrity import read_summary
+            read_summary(loc.path)  # Damage for an empty, truncated or corrupted file
+        info = _index_info(Path(path), loc)
+    if info.custom_data.get("stmot.complete") == "false":
+        reason = info.custom_data.get("stmot.incomplete_reason", "no reason given")
+        info = replace(info, notes=(*info.notes, f"{info.path}: an incomplete recording ({reason})"))
+    return info
+
+
+def _with_mcap_summaries(info: BagInfo) -> BagInfo:
+    """``info`` (from metadata.yaml) with the counts, start and duration of its MCAP files' statistics."""
+    from stmot_ros.bags.integrity import read_summary
+
+    notes = list(info.notes)
+    counts: dict[str, int] = {}
+    starts, ends, total = [], [], 0
+    for name in info.files:
+        file = info.path / name
+        summary = read_summary(file)
+        if summary is None or summary.statistics is None:
+            notes.append(f"{file}: no summary section (statistics); the counts are metadata.yaml's (`stmot info "
+                         f"--check` reads every record)")
+            return replace(info, notes=tuple(notes))
+        for topic, n in summary.counts().items():
+            counts[topic] = counts.get(topic, 0) + n
+        stats = summary.statistics
+        total += stats.message_count
+        if stats.message_count:
+            starts.append(stats.message_start_time)
+            ends.append(stats.message_end_time)
+    yaml_counts = {t.name: t.count for t in info.topics}
+    if yaml_counts != {**{t: 0 for t in yaml_counts}, **counts} or total != info.message_count:
+        notes.append(f"{info.path}: metadata.yaml says {info.message_count} messages "
+                     f"({', '.join(f'{k} {v}' for k, v in sorted(yaml_counts.items()))}) but the MCAP summary "
+                     f"{total}; the counts shown are the file's")
+    topics = tuple(replace(t, count=counts.get(t.name, 0)) for t in info.topics)
+    start = min(starts) if starts else 0
+    return replace(info, topics=topics, message_count=total, start_ns=start,
+                   duration_ns=max(ends) - start if ends else 0, notes=tuple(notes))
 
 
 def _index_info(given: Path, loc: BagLocation) -> BagInfo:

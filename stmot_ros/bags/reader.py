@@ -7,6 +7,11 @@ deserialized with the definitions embedded in the bag (rosbags' AnyReader checks
 hashes, or a ROS 1 bag's MD5 sums); a bag without embedded definitions falls back to ROS 2 Jazzy's types plus
 vision_msgs. A ROS 1 message keeps its ROS 1 fields (``header.seq`` too); type names are rosbags' ROS 2 style
 (``sensor_msgs/msg/CameraInfo``). Only a rosbag2 folder has ``custom_data``.
+
+MCAP files are checked: opening reads each file's summary section (:func:`stmot_ros.bags.integrity.read_summary`:
+empty, truncated or a corrupted summary), and rosbags checks each chunk's CRC as it reads it; any failure while
+reading is located by a scan (:func:`~stmot_ros.bags.integrity.damage_behind`), so a damaged file is one
+:class:`~stmot_ros.bags.integrity.Damage` line naming the file and the byte offset, never wrong messages.
 """
 from __future__ import annotations
 
@@ -27,6 +32,19 @@ from msg_adapters.typestore import typestore
 from stmot_ros.bags import topics as T
 from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.info import STORAGE_NAMES, BagLocation, bag_info, locate_bag
+from stmot_ros.bags.integrity import damage_behind, read_summary
+
+
+def mcap_files(loc: BagLocation) -> list[Path]:
+    """The MCAP files of a bag (a lone .mcap file, or those a rosbag2 folder's metadata.yaml lists), in
+    order; empty for the other storage formats."""
+    if loc.format == "mcap":
+        return [loc.path]
+    if loc.format == "rosbag2":
+        info = bag_info(loc.path)
+        if info.storage_id == "mcap":
+            return [loc.path / f for f in info.files]
+    return []
 
 
 @dataclass(frozen=True)
@@ -59,9 +77,13 @@ class BagReader:
         self._reader: AnyReader | None = None
         self._custom: dict[str, str] | None = None
         self._location: BagLocation | None = None
+        self._mcap: list[Path] = []
 
     def __enter__(self) -> BagReader:
         loc = locate_bag(self.path)
+        self._mcap = mcap_files(loc)
+        for file in self._mcap:
+            read_summary(file)  # Damage naming the file and offset, before rosbags reads it
         try:
             reader = AnyReader([loc.path], default_typestore=typestore())
             reader.open()
@@ -107,6 +129,15 @@ class BagReader:
         conns = [c for c in self.reader.connections if c.topic == topic]
         if not conns:
             raise BagError(f"{self.path}: no topic {topic} (topics: {', '.join(sorted(self.topics)) or 'none'})")
+        if self._mcap:
+            try:
+                for conn, stamp, raw in self.reader.messages(connections=conns):
+                    yield stamp, self.reader.deserialize(raw, conn.msgtype)
+            except AnyReaderError as e:
+                raise BagError(f"{self.path}: {topic}: cannot decode message: {e}") from e
+            except Exception as e:  # noqa: BLE001 - a bad chunk CRC, a struct error, a MemoryError of a bad length
+                raise damage_behind(self._mcap, e) from None
+            return
         try:
             for conn, stamp, raw in self.reader.messages(connections=conns):
                 yield stamp, self.reader.deserialize(raw, conn.msgtype)

@@ -5,6 +5,9 @@ Strict opening is ``stmot_ros.mot15.MOTSequence.open`` as it is. Tolerant openin
 fails and ``skip_bad_frames`` is set: it reads ``seqinfo.ini`` without requiring the image count to match
 ``seqLength`` (a missing image then marks its frame bad), and re-runs ``read_mot_file`` with each rejected row
 blanked out (line numbers stay those of the original file), marking that row's frame bad.
+
+A sequence without ``seqinfo.ini`` is converted only with a frame rate given: the bag's stamps are made from
+it, and a guessed rate would give a bag whose clock is silently wrong.
 """
 from __future__ import annotations
 
@@ -16,13 +19,12 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from stmot_ros.bags.errors import BagError
 from stmot_ros.core.detection import Detections
 from stmot_ros.errors import DatasetError
-from stmot_ros.mot15 import GroundTruth, MOTSequence, SequenceInfo, read_mot_file
+from stmot_ros.mot15 import GroundTruth, MOTSequence, SequenceInfo, read_image_file, read_mot_file
 
 _IMAGE_EXTS = (".jpg", ".jpeg", ".png", ".bmp")
 _SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
@@ -87,9 +89,14 @@ def image_size(data: bytes | bytearray | memoryview, fmt: str) -> tuple[int, int
         i += 2 + ((data[i + 2] << 8) | data[i + 3])
 
 
-def open_source(path: Path | str, *, skip_bad_frames: bool = False, default_frame_rate: float = 30.0) -> Source:
-    """Open a sequence folder; BagError (naming file and line) for anything wrong in strict mode."""
+def open_source(path: Path | str, *, skip_bad_frames: bool = False,
+                default_frame_rate: float | None = None) -> Source:
+    """Open a sequence folder; BagError (naming file and line) for anything wrong in strict mode, and for a
+    folder without ``seqinfo.ini`` when ``default_frame_rate`` (Hz) is None."""
     path = Path(path)
+    if default_frame_rate is None and path.is_dir() and not (path / "seqinfo.ini").is_file():
+        raise BagError(f"{path / 'seqinfo.ini'}: missing, and the bag's stamps need the frame rate: "
+                       "give it (--frame-rate)")
     try:
         seq = MOTSequence.open(path, default_frame_rate=default_frame_rate)
         seq.detections  # noqa: B018 - raises when det/det.txt is missing
@@ -101,7 +108,7 @@ def open_source(path: Path | str, *, skip_bad_frames: bool = False, default_fram
     return _open_tolerant(path, default_frame_rate, strict_error)
 
 
-def _open_tolerant(path: Path, default_frame_rate: float, strict_error: DatasetError) -> Source:
+def _open_tolerant(path: Path, default_frame_rate: float | None, strict_error: DatasetError) -> Source:
     info = _read_info(path, default_frame_rate)
     src = Source(MOTSequence(info, None, None))
     det_file, gt_file = path / "det" / "det.txt", path / "gt" / "gt.txt"
@@ -123,7 +130,7 @@ def _open_tolerant(path: Path, default_frame_rate: float, strict_error: DatasetE
     return src
 
 
-def _read_info(path: Path, default_frame_rate: float) -> SequenceInfo:
+def _read_info(path: Path, default_frame_rate: float | None) -> SequenceInfo:
     ini = path / "seqinfo.ini"
     if not ini.is_file():
         d = path / "img1"
@@ -132,11 +139,13 @@ def _read_info(path: Path, default_frame_rate: float) -> SequenceInfo:
         if not names:
             raise BagError(f"{path}: no seqinfo.ini and no images in img1/ to infer the sequence from")
         ext = os.path.splitext(names[0])[1]
-        img = cv2.imread(str(d / names[0]), cv2.IMREAD_COLOR)
-        if img is None:
-            raise BagError(f"{d / names[0]}: cannot decode image")
+        try:
+            img = read_image_file(d / names[0])
+        except DatasetError as e:
+            raise BagError(str(e)) from e
         nums = [int(n[:-len(ext)]) for n in names if n.endswith(ext) and n[:-len(ext)].isdigit()]
         length = max(nums) if nums else len(names)
+        assert default_frame_rate is not None  # open_source refuses a folder without seqinfo.ini and rate
         return SequenceInfo(path.name, path, float(default_frame_rate), length, img.shape[1], img.shape[0],
                             "img1", ext)
     parser = configparser.ConfigParser(interpolation=None)

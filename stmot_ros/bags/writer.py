@@ -15,7 +15,8 @@ MCAP plugin writes: profile ``ros2``; a ``ros2msg`` schema per message type (the
 typestore); a ``cdr`` channel per topic whose metadata holds ``offered_qos_profiles`` (YAML text) and
 ``topic_type_hash`` (RIHS01); log time = publish time, sequence 0; a ``rosbag2`` metadata record naming
 ``ROS_DISTRO``. Chunks are uncompressed, of up to 1 MiB, each with its CRC (which Jazzy's plugin leaves out by
-default), followed by their message indexes; the summary holds statistics and the chunk and metadata indexes.
+default), followed by their message indexes; the data section's CRC is in its DataEnd record; the summary
+holds statistics and the chunk and metadata indexes (and its own CRC, in the footer).
 The header names the writing library (``mcap-python/<version>``).
 
 ``metadata.yaml`` is written with PyYAML in the key order of rosbag2 Jazzy's (version 9: QoS profiles as a
@@ -23,6 +24,16 @@ YAML list with string enum names, ``type_description_hash`` = the RIHS01 hash, `
 ``ros_distro``). ``ros_distro`` is ``jazzy``: the message definitions and hashes embedded are ROS 2 Jazzy's.
 Nothing in either file depends on the clock: the same writes, with the same library versions, give the same
 bytes.
+
+**Crash safety** (``flush_interval`` / ``flush_messages``, as the recorder uses them): the open chunk is closed
+and written to the file (:meth:`mcap.writer.Writer.flush`) once its oldest message is ``flush_interval``
+seconds old or it holds ``flush_messages`` messages, checked on every write and by :meth:`BagWriter.poll`
+(which a caller's timer runs when messages stop coming). ``metadata.yaml`` is then (re)written in the hidden
+folder, marked incomplete (``custom_data`` ``stmot.complete: "false"``) with the counts of the messages on disk.
+A process killed with SIGKILL so leaves a hidden folder whose ``.mcap`` holds every chunk flushed so far (CRC
+checked, no summary, no footer) and whose metadata says the recording did not finish; ``stmot reindex``
+(:mod:`stmot_ros.bags.reindex`) turns it into a valid bag. Without these options (conversion) chunks close at
+1 MiB only and the bytes are as described above.
 """
 from __future__ import annotations
 
@@ -30,7 +41,8 @@ import os
 import secrets
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -45,7 +57,8 @@ from stmot_ros.bags.errors import BagError
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
-__all__ = ["BagWriter", "Topic", "is_bag", "qos_yaml"]
+__all__ = ["BagWriter", "Topic", "bag_metadata", "is_bag", "qos_yaml", "stale_partials", "stale_warning",
+           "write_metadata_yaml"]
 
 CHUNK_BYTES = 1 << 20  # a chunk is closed once it holds more than this (rosbags' and mcap-python's default)
 
@@ -71,12 +84,56 @@ def is_bag(path: Path) -> bool:
     return path.is_dir() and (path / "metadata.yaml").is_file()
 
 
+def stale_partials(path: Path) -> list[Path]:
+    """The hidden ``.NAME.partial-*`` folders beside the bag ``path`` (left by a write that was killed)."""
+    try:
+        return sorted(p for p in path.parent.glob(f".{path.name}.partial-*") if p.is_dir())
+    except OSError:
+        return []
+
+
+def stale_warning(folders: Sequence[Path]) -> str:
+    """The one line that reports leftover hidden folders (they are never deleted silently)."""
+    return (f"{len(folders)} hidden folder(s) left by an earlier write that did not finish: "
+            f"{', '.join(str(f) for f in folders)}; `stmot reindex FOLDER` recovers a killed recording "
+            f"from one, or delete them")
+
+
 def _fsync_path(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def bag_metadata(mcap_name: str, topics: Sequence[Mapping[str, Any]], *, start_ns: int, duration_ns: int,
+                 custom_data: Mapping[str, str], ros_distro: str = "jazzy") -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping (rosbag2 Jazzy's fields and key order) of one MCAP file;
+    ``topics``: ``{"topic_metadata": {...}, "message_count": n}`` entries as rosbag2 writes them."""
+    count = sum(int(t["message_count"]) for t in topics)
+    return {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration_ns},
+        "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "message_count": count,
+        "topics_with_message_count": [dict(t) for t in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [mcap_name],
+        "files": [{"path": mcap_name, "starting_time": {"nanoseconds_since_epoch": start_ns},
+                   "duration": {"nanoseconds": duration_ns}, "message_count": count}],
+        "custom_data": dict(custom_data),
+        "ros_distro": ros_distro,
+    }
+
+
+def write_metadata_yaml(folder: Path, metadata: Mapping[str, Any]) -> None:
+    """Write ``folder/metadata.yaml`` atomically (a temporary file renamed over it)."""
+    tmp = folder / ".metadata.yaml.tmp"
+    tmp.write_text(_yaml({"rosbag2_bagfile_information": dict(metadata)}), encoding="utf-8")
+    os.replace(tmp, folder / "metadata.yaml")
 
 
 def qos_yaml(profiles: Sequence[Qos]) -> list[dict[str, Any]]:
@@ -107,13 +164,17 @@ class BagWriter:
 
     ``store`` is the typestore whose definitions are embedded (default: ROS 2 Jazzy + vision_msgs).
     ``fsync=True`` also flushes the files to disk before the rename (durable against power loss; slower).
-    Use :meth:`add_topic`, then :meth:`write` (serialized CDR) or :meth:`write_message` (a rosbags message).
+    ``flush_interval`` (s) / ``flush_messages`` make it crash-safe (see the module doc). ``keep_on_failure``:
+    when the finished bag cannot be moved into place, keep it in the hidden folder (the error names it)
+    instead of deleting it. Use :meth:`add_topic`, then :meth:`write` (serialized CDR) or :meth:`write_message`
+    (a rosbags message); :meth:`open` / :meth:`close` / :meth:`abort` do what the ``with`` block does.
     """
 
     ROS_DISTRO = "jazzy"
 
     def __init__(self, path: Path | str, *, overwrite: bool = False, store: Typestore | None = None,
-                 fsync: bool = False) -> None:
+                 fsync: bool = False, flush_interval: float | None = None, flush_messages: int | None = None,
+                 keep_on_failure: bool = False, on_warning: Callable[[str], None] | None = None) -> None:
         if store is None:
             from msg_adapters.typestore import typestore
             store = typestore()
@@ -121,6 +182,19 @@ class BagWriter:
         self.store = store
         self.overwrite = overwrite
         self.fsync = fsync
+        if flush_interval is not None and not flush_interval > 0:
+            raise BagError(f"{self.path}: flush interval {flush_interval!r} s must be positive")
+        if flush_messages is not None and flush_messages < 1:
+            raise BagError(f"{self.path}: flush_messages {flush_messages!r} must be >= 1")
+        self.flush_interval = flush_interval
+        self.flush_messages = flush_messages
+        self.keep_on_failure = keep_on_failure
+        self.on_warning = on_warning
+        self.stale: list[Path] = []  # hidden folders of earlier, unfinished writes found when opening
+        self.flushes = 0
+        self._pending = 0                    # messages written since the last flush
+        self._pending_since = 0.0            # time.monotonic() of the first of them
+        self._flushed: tuple[dict[int, int], int, int] = ({}, 2**63 - 1, 0)  # counts, t_min, t_max on disk
         self.messages = 0
         self.payload_bytes = 0
         self._tmp: Path | None = None
@@ -149,15 +223,36 @@ class BagWriter:
         assert self._tmp is not None
         return self._tmp / self.path.name
 
+    @property
+    def crash_safe(self) -> bool:
+        return self.flush_interval is not None or self.flush_messages is not None
+
+    @property
+    def partial_folder(self) -> Path | None:
+        """The hidden folder holding the bag while it is written (None when not open)."""
+        return self._work if self._tmp is not None else None
+
     def __enter__(self) -> BagWriter:
+        return self.open()
+
+    def open(self) -> BagWriter:
+        """Create the hidden folder and start the MCAP file (see the class doc). Hidden folders that earlier,
+        killed writes left are listed in :attr:`stale` and reported to ``on_warning``."""
         self.check_target()
+        self.stale = stale_partials(self.path)
+        if self.stale and self.on_warning is not None:
+            self.on_warning(stale_warning(self.stale))
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=self.path.parent))
             self._work.mkdir()
             self._file = _open_output(self._work / f"{self.path.name}.mcap")
-            self._mcap = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE)
+            self._mcap = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE,
+                                enable_data_crcs=True)
             self._mcap.start(profile="ros2")
+            if self.crash_safe:
+                self._file.flush()
+                self._write_live_metadata()
         except OSError as e:
             self._abort()
             raise BagError(f"{self.path}: cannot create bag: {e}") from e
@@ -198,6 +293,8 @@ class BagWriter:
         self._topics.append(handle)
         self._qos[cid] = qos_doc
         self._counts[cid] = 0
+        if self.crash_safe:
+            self._live_metadata_or_error()
         return handle
 
     def write(self, topic: Topic, stamp_ns: int, data: Data) -> None:
@@ -225,6 +322,49 @@ class BagWriter:
             self._t_min = stamp_ns
         if stamp_ns > self._t_max:
             self._t_max = stamp_ns
+        if self.crash_safe:
+            now = time.monotonic()
+            if self._pending == 0:
+                self._pending_since = now
+            self._pending += len(items)
+            if (self.flush_messages is not None and self._pending >= self.flush_messages) or \
+                    (self.flush_interval is not None and now - self._pending_since >= self.flush_interval):
+                self.flush()
+
+    def poll(self) -> bool:
+        """Flush if the oldest message not yet on disk is ``flush_interval`` s old; True if it flushed."""
+        if self._mcap is None or not self._pending or self.flush_interval is None \
+                or time.monotonic() - self._pending_since < self.flush_interval:
+            return False
+        self.flush()
+        return True
+
+    def flush(self) -> None:
+        """Close the open chunk, write it to the file and refresh the hidden folder's ``metadata.yaml``."""
+        mcap = self._live()
+        try:
+            mcap.flush()
+            if self.fsync and self._file is not None:
+                os.fsync(self._file.fileno())
+        except OSError as e:
+            raise BagError(f"{self.path}: cannot write: {e}") from e
+        self._pending = 0
+        self.flushes += 1
+        self._flushed = (dict(self._counts), self._t_min, self._t_max)
+        self._live_metadata_or_error()
+
+    def _live_metadata_or_error(self) -> None:
+        try:
+            self._write_live_metadata()
+        except OSError as e:
+            raise BagError(f"{self.path}: cannot write: {e}") from e
+
+    def _write_live_metadata(self) -> None:
+        """metadata.yaml of what is on disk so far, marked incomplete (read by ``stmot reindex``)."""
+        counts, t_min, t_max = self._flushed
+        custom = {**self._custom, "stmot.complete": "false",
+                  "stmot.incomplete_reason": "the recording did not finish (the process was killed?)"}
+        write_metadata_yaml(self._work, self._metadata(counts, t_min, t_max, custom))
 
     def write_message(self, topic: Topic, stamp_ns: int, msg: Any) -> None:
         """Serialize a rosbags message of the topic's type and write it."""
@@ -236,6 +376,8 @@ class BagWriter:
             if not isinstance(v, str):
                 raise BagError(f"custom_data[{k!r}] = {v!r}: values must be strings")
             self._custom[str(k)] = v
+        if self.crash_safe and self._mcap is not None:
+            self._live_metadata_or_error()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -244,33 +386,32 @@ class BagWriter:
 
     def metadata(self) -> dict[str, Any]:
         """The ``rosbag2_bagfile_information`` mapping as it stands (rosbag2 Jazzy's fields and key order)."""
-        start = self._t_min if self.messages else 0
-        duration = self._t_max - self._t_min if self.messages else 0
-        name = f"{self.path.name}.mcap"
-        return {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self.messages,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": t.topic, "type": t.msgtype, "serialization_format": "cdr",
-                                    "offered_qos_profiles": self._qos[t.id], "type_description_hash": t.digest},
-                 "message_count": self._counts[t.id]} for t in self._topics],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [name],
-            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": self.messages}],
-            "custom_data": dict(self._custom),
-            "ros_distro": self.ROS_DISTRO,
-        }
+        return self._metadata(self._counts, self._t_min, self._t_max, self._custom)
+
+    def _metadata(self, counts: Mapping[int, int], t_min: int, t_max: int,
+                  custom: Mapping[str, str]) -> dict[str, Any]:
+        any_msg = any(counts.values())
+        topics = [{"topic_metadata": {"name": t.topic, "type": t.msgtype, "serialization_format": "cdr",
+                                      "offered_qos_profiles": self._qos[t.id], "type_description_hash": t.digest},
+                   "message_count": counts.get(t.id, 0)} for t in self._topics]
+        return bag_metadata(f"{self.path.name}.mcap", topics, start_ns=t_min if any_msg else 0,
+                            duration_ns=t_max - t_min if any_msg else 0, custom_data=custom,
+                            ros_distro=self.ROS_DISTRO)
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         if exc_type is not None:
             self._abort()
             return
+        self.close()
+
+    def abort(self) -> None:
+        """Stop writing and delete the hidden folder (nothing is published)."""
+        self._abort()
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary, footer), write ``metadata.yaml`` and move the bag into place."""
+        finished = False
         try:
             mcap, out = self._live(), self._file
             assert out is not None
@@ -280,20 +421,33 @@ class BagWriter:
             out.close()
             (self._work / "metadata.yaml").write_text(_yaml({"rosbag2_bagfile_information": self.metadata()}),
                                                       encoding="utf-8")
+            finished = True
             self._publish()
         except BaseException as e:
+            if self.keep_on_failure and self._tmp is not None:
+                kept = self._work
+                self._release()
+                self._tmp = None
+                what = ("the finished bag is kept at" if finished else
+                        "what was flushed is kept at (`stmot reindex` recovers it)")
+                if isinstance(e, (OSError, BagError)):
+                    raise BagError(f"{self.path}: cannot finish bag: {e}; {what} {kept}") from e
+                raise
             self._abort()
             if isinstance(e, OSError):
                 raise BagError(f"{self.path}: cannot finish bag: {e}") from e
             raise
 
-    def _abort(self) -> None:
+    def _release(self) -> None:
         out, self._file, self._mcap = self._file, None, None
         if out is not None:
             try:
                 out.close()
             except OSError:  # the original error matters, not this one
                 pass
+
+    def _abort(self) -> None:
+        self._release()
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None

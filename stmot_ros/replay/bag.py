@@ -10,7 +10,11 @@ project's ROS 2 one (ROS 2 Jazzy + vision_msgs 4.x: e.g. ``visualization_msgs/Ma
 migrated field by field instead (rosbags' ``--dst-typestore`` migration: added fields get their defaults, fields
 ROS 2 lacks are dropped), with a warning. ROS 1 topics get the QoS that ros1_bridge gives them: reliable,
 volatile, keep last 10; latched topics transient local (keeping one message per latched publisher).
-Errors name the bag and the topic. :func:`recording_metadata` is what a recording made while playing a bag
+MCAP files are checked: their summary sections are read when the bag is opened
+(:func:`stmot_ros.bags.integrity.read_summary`), rosbags checks each chunk's CRC as it reads it, and a failure
+is located by a scan (:func:`~stmot_ros.bags.integrity.damage_behind`), so a truncated or corrupted file stops
+the replay with one line naming the file and the byte offset instead of playing wrong bytes. Errors name the bag and the
+topic. :func:`recording_metadata` is what a recording made while playing a bag
 carries of it (its frame clock and sequence, for ``stmot export``).
 """
 from __future__ import annotations
@@ -95,9 +99,17 @@ class BagSource:
         self._source: dict[int, Connection] = {}   # connection id -> the underlying reader's connection
         self._mine: dict[int, Connection] = {}     # the underlying connection id -> ours
         self._convert: dict[int, Callable[[Any], Any]] = {}  # connection id -> ROS 1 bytes to CDR
+        self._mcap: list[Path] = []  # the MCAP files, read with their CRCs checked
         self._open = False
 
     def open(self) -> None:
+        from stmot_ros.bags.info import BagLocation
+        from stmot_ros.bags.integrity import read_summary
+        from stmot_ros.bags.reader import mcap_files
+
+        self._mcap = mcap_files(BagLocation(self.path, self.format))
+        for file in self._mcap:
+            read_summary(file)  # a Damage naming the file and offset, before rosbags reads it
         self._reader = AnyReader([self.path]) if self.format == "rosbag1" else Reader(self.path)
         self._reader.open()
         self._open = True
@@ -185,6 +197,9 @@ class BagSource:
         except ReplayError:
             raise
         except Exception as exc:  # a damaged chunk, a truncated file ...
+            if self._mcap:
+                from stmot_ros.bags.integrity import damage_behind
+                raise ReplayError(f"bag {self.bag}: cannot be read: {damage_behind(self._mcap, exc)}") from None
             raise ReplayError(f"bag {self.bag}: cannot be read: {exc}") from exc
 
 

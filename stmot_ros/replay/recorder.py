@@ -16,19 +16,27 @@
   header stamp, which lines the recording up with the played bag's stamps (for a type without a header the
   receive time is used). The choice is stored in the bag's ``custom_data`` (``stmot.log_time``), beside the
   caller's ``custom_data`` (the player's: the played bag's frame clock and sequence).
-* **Always a valid bag.** The bag is written under a temporary name beside the target,
-  ``.NAME.partial-XXXXXXXX/NAME``, and renamed to ``NAME`` when it is closed: at the end of the ``with`` block
-  however it ends (an exception, ``KeyboardInterrupt`` after SIGINT, SIGTERM handled by the caller), so a
-  recording cut short is still a complete, readable bag. Only a hard kill leaves the hidden partial folder.
+* **Always a valid bag.** The bag is written by :class:`~stmot_ros.bags.writer.BagWriter` (chunk CRCs, summary,
+  footer) under a temporary name beside the target, ``.NAME.partial-XXXXXXXX/NAME``, and renamed to ``NAME``
+  when it is closed: at the end of the ``with`` block however it ends (an exception, ``KeyboardInterrupt``
+  after SIGINT, SIGTERM handled by the caller), so a recording cut short is still a complete, readable bag.
   An existing target is never replaced unless ``overwrite=True``, and then only if it is a bag (it holds
-  ``metadata.yaml``) or an empty folder.
+  ``metadata.yaml``) or an empty folder. Hidden folders that earlier, killed recordings left beside the
+  target are reported (a warning naming them and ``stmot reindex``), never deleted.
+* **Crash safety.** The open chunk is flushed to the file once its oldest message is ``flush_interval`` s old
+  (checked on every write and by a timer thread) or it holds ``flush_messages`` messages, and the hidden
+  folder's ``metadata.yaml`` (marked incomplete) is refreshed; after ``kill -9`` the hidden folder holds every
+  message older than the flush interval, and ``stmot reindex`` makes a valid bag of it.
+* **Complete or not.** The bag's ``custom_data`` says ``stmot.complete: "true"`` when it was closed normally,
+  ``"false"`` with ``stmot.incomplete_reason`` (and ``stmot.frames_expected`` / ``stmot.frames_played``)
+  after :meth:`Recorder.mark_incomplete`, or reason ``interrupted`` when an exception ended the ``with`` block
+  or the caller set :attr:`Recorder.interrupted`. ``stmot export`` refuses an incomplete recording unless
+  ``--allow-incomplete``.
 * **Spinning.** The recorder spins ``node`` in a background thread unless an executor already spins it; with
   ``node=None`` it starts a ROS context and node of its own (see :class:`~stmot_ros.replay.session.RosSession`).
 """
 from __future__ import annotations
 
-import secrets
-import shutil
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -38,9 +46,10 @@ from types import TracebackType
 from typing import Any, Literal
 
 from rclpy.node import Node
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.rosbag2.errors import WriterError
 
+from stmot_ros.bags.errors import BagError
+from stmot_ros.bags.writer import BagWriter
+from stmot_ros.bags.writer import Topic as BagTopic
 from stmot_ros.replay.errors import ReplayError
 from stmot_ros.replay.msgtypes import has_header, header_stamp, message_class, stamp_ns
 from stmot_ros.replay.qos import recorded_qos, subscription_qos
@@ -48,6 +57,8 @@ from stmot_ros.replay.session import RosSession
 
 LogTime = Literal["receive", "header"]
 POLL = 0.02  # seconds between graph polls while waiting for publishers / matches
+FLUSH_INTERVAL = 1.0  # s: a recorded message is on disk at most this long after it arrived (plus a timer tick)
+FLUSH_MESSAGES = 1000  # ... or once this many messages wait in the open chunk
 
 
 @dataclass
@@ -61,6 +72,8 @@ class RecordReport:
     first_ns: int | None = None
     last_ns: int | None = None
     interrupted: bool = False
+    complete: bool = True
+    incomplete_reason: str = ""
 
     @property
     def duration(self) -> float:
@@ -71,7 +84,8 @@ class RecordReport:
 
     def to_json(self) -> dict[str, Any]:
         return {"path": str(self.path), "counts": dict(self.counts), "types": dict(self.types),
-                "log_time": self.log_time, "duration_s": self.duration}
+                "log_time": self.log_time, "duration_s": self.duration, "complete": self.complete,
+                **({"incomplete_reason": self.incomplete_reason} if not self.complete else {})}
 
 
 def check_target(out: Path, overwrite: bool) -> None:
@@ -93,7 +107,7 @@ class _Topic:
     msgtype: str
     cls: Any
     header: bool
-    connection: Any = None
+    connection: BagTopic | None = None
     subscription: Any = None
     publishers: int = 0
     count: int = 0
@@ -105,7 +119,8 @@ class Recorder:
     def __init__(self, out: Path | str, topics: Sequence[str], node: Node | None = None, *,
                  overwrite: bool = False, log_time: LogTime = "receive", depth: int = 100,
                  discovery_timeout: float = 30.0, types: Mapping[str, str] | None = None,
-                 shm_profile: bool = True, custom_data: Mapping[str, str] | None = None) -> None:
+                 shm_profile: bool = True, custom_data: Mapping[str, str] | None = None,
+                 flush_interval: float = FLUSH_INTERVAL, flush_messages: int = FLUSH_MESSAGES) -> None:
         from msg_adapters.typestore import typestore
 
         if log_time not in ("receive", "header"):
@@ -114,6 +129,11 @@ class Recorder:
             raise ReplayError("record: no topics to record")
         if depth < 1:
             raise ReplayError(f"record: history depth {depth} must be >= 1")
+        if not flush_interval > 0 or flush_messages < 1:
+            raise ReplayError(f"record: flush interval {flush_interval!r} s must be > 0 and flush_messages "
+                              f"{flush_messages!r} >= 1")
+        self.flush_interval = float(flush_interval)
+        self.flush_messages = int(flush_messages)
         self.out = Path(out)
         self.topics = list(dict.fromkeys(topics))
         self.log_time: LogTime = log_time
@@ -125,14 +145,31 @@ class Recorder:
         self._store = typestore()
         self._session = RosSession(node, name="stmot_recorder", shm_profile=shm_profile)
         self._lock = threading.Lock()
-        self._writer: Writer | None = None
-        self._tmp_root: Path | None = None
+        self._writer: BagWriter | None = None
+        self._flusher: threading.Thread | None = None
+        self._stop_flusher = threading.Event()
+        self._flush_error: BaseException | None = None
         self._topics: dict[str, _Topic] = {}
         self._first: int | None = None
         self._last: int | None = None
         self._last_rx = time.monotonic()
         self.report: RecordReport | None = None
         self.interrupted = False
+        self._incomplete: dict[str, str] | None = None
+
+    def mark_incomplete(self, reason: str, *, frames_expected: int | None = None,
+                        frames_played: int | None = None) -> None:
+        """Mark the bag being recorded as incomplete: its ``custom_data`` gets ``stmot.complete: "false"``,
+        ``stmot.incomplete_reason`` = ``reason`` and, when given, ``stmot.frames_expected`` /
+        ``stmot.frames_played`` (as strings). A bag closed without this carries ``stmot.complete: "true"``
+        (unless an exception or KeyboardInterrupt ended the ``with`` block: reason ``interrupted``). The last
+        call wins; call it before :meth:`close`."""
+        marks = {"stmot.complete": "false", "stmot.incomplete_reason": str(reason)}
+        if frames_expected is not None:
+            marks["stmot.frames_expected"] = str(int(frames_expected))
+        if frames_played is not None:
+            marks["stmot.frames_played"] = str(int(frames_played))
+        self._incomplete = marks
 
     # -- life cycle --------------------------------------------------------------------------------------
     def __enter__(self) -> Recorder:
@@ -145,21 +182,46 @@ class Recorder:
             self.interrupted = True
         self.close()
 
+    @property
+    def partial_folder(self) -> Path | None:
+        """The hidden folder the bag is written in while recording (what ``stmot reindex`` recovers after a
+        kill); None when not recording."""
+        return self._writer.partial_folder if self._writer is not None else None
+
     def open(self) -> None:
         """Open the bag under its temporary name, subscribe to every topic and wait until they are matched."""
+        from stmot_ros.replay.notices import say
+
         check_target(self.out, self.overwrite)
-        self._tmp_root = self.out.parent / f".{self.out.name}.partial-{secrets.token_hex(4)}"
-        self._tmp_root.mkdir()
+        writer = BagWriter(self.out, overwrite=self.overwrite, store=self._store, flush_interval=self.flush_interval,
+                           flush_messages=self.flush_messages, keep_on_failure=True,
+                           on_warning=lambda text: say(f"warning: record: {text}"))
         try:
-            self._writer = Writer(self._tmp_root / self.out.name, version=9, storage_plugin=StoragePlugin.MCAP)
-            for key, value in self._custom.items():
-                self._writer.set_custom_data(key, value)
-            self._writer.open()
+            writer.open()
+        except BagError as exc:
+            raise ReplayError(f"record: {exc}") from None
+        self._writer = writer
+        try:
+            writer.set_custom_data(self._custom)
             self._session.__enter__()
             self._subscribe_all()
+            self._flusher = threading.Thread(target=self._flush_loop, name="stmot_recorder_flush", daemon=True)
+            self._flusher.start()
         except BaseException:
             self.close(discard=True)
             raise
+
+    def _flush_loop(self) -> None:
+        """Flush chunks whose oldest message is ``flush_interval`` s old while no message comes to do it."""
+        while not self._stop_flusher.wait(self.flush_interval / 4):
+            with self._lock:
+                if self._writer is None:
+                    return
+                try:
+                    self._writer.poll()
+                except BaseException as exc:  # noqa: BLE001 - reported in the caller's thread by check()
+                    self._flush_error = exc
+                    return
 
     @property
     def node(self) -> Node:
@@ -207,9 +269,12 @@ class Recorder:
         cls = message_class(msgtype, where=f"record: topic {name}")
         t = _Topic(name, msgtype, cls, has_header(cls), publishers=len(infos))
         offered = [i.qos_profile for i in infos]
-        t.connection = self._writer.add_connection(
-            name, msgtype, typestore=self._store, serialization_format="cdr",
-            offered_qos_profiles=[recorded_qos(q) for q in offered])
+        assert self._writer is not None
+        try:
+            with self._lock:
+                t.connection = self._writer.add_topic(name, msgtype, [recorded_qos(q) for q in offered])
+        except BagError as exc:
+            raise ReplayError(f"record: {exc}") from None
         t.subscription = self.node.create_subscription(
             cls, name, self._callback(t), subscription_qos(offered, self.depth), raw=True)
         return t
@@ -260,8 +325,20 @@ class Recorder:
         return t is not None
 
     def check(self) -> None:
-        """Raise an error that a recording callback hit (e.g. a full disk), in the calling thread."""
+        """Raise an error that a recording callback or the flush timer hit (e.g. a full disk), in the calling
+        thread."""
         self._session.check()
+        if self._flush_error is not None:
+            exc = self._flush_error
+            raise ReplayError(f"record: {exc}") from None
+
+    def _completion(self) -> dict[str, str]:
+        """The ``custom_data`` entries that say whether the recording is complete (see the module doc)."""
+        if self._incomplete is not None:
+            return dict(self._incomplete)
+        if self.interrupted:
+            return {"stmot.complete": "false", "stmot.incomplete_reason": "interrupted"}
+        return {"stmot.complete": "true"}
 
     # -- closing -----------------------------------------------------------------------------------------
     def close(self, *, discard: bool = False) -> RecordReport | None:
@@ -274,27 +351,25 @@ class Recorder:
                     pass
                 t.subscription = None
         self._session.close()
+        self._stop_flusher.set()
+        if self._flusher is not None:
+            self._flusher.join()
+            self._flusher = None
         with self._lock:
             writer, self._writer = self._writer, None
         if writer is None:
             return self.report
-        tmp_bag = self._tmp_root / self.out.name
         if discard:
             writer.abort()
-            shutil.rmtree(self._tmp_root, ignore_errors=True)
             return None
+        marks = self._completion()
         try:
+            writer.set_custom_data(marks)
             writer.close()
-        except (WriterError, OSError) as exc:
-            raise ReplayError(f"record: closing {tmp_bag} failed: {exc}") from exc
-        if self.out.exists():
-            try:
-                check_target(self.out, self.overwrite)
-            except ReplayError as exc:
-                raise ReplayError(f"{exc}; the recording is kept at {tmp_bag}") from None
-            shutil.rmtree(self.out)
-        tmp_bag.rename(self.out)
-        self._tmp_root.rmdir()
+        except BagError as exc:  # the hidden folder is kept (keep_on_failure); the message names it
+            raise ReplayError(f"record: {exc}") from None
+        complete = marks["stmot.complete"] == "true"
         self.report = RecordReport(self.out, self.counts, {n: t.msgtype for n, t in self._topics.items()},
-                                   self.log_time, self._first, self._last, self.interrupted)
+                                   self.log_time, self._first, self._last, self.interrupted, complete,
+                                   marks.get("stmot.incomplete_reason", ""))
         return self.report

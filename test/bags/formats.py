@@ -69,3 +69,36 @@ def bad_bag_files(folder: Path, ros1_bag: Path) -> dict[str, Path]:
     files["not_db"].write_text("this is not an SQLite database\n")
     files["other"].write_text("x")
     return files
+
+
+# -- damaged MCAP files (the integrity, info, export and reindex tests) ------------------------------------------
+def flip_bytes(file: Path, at: int | None = None, count: int = 64) -> int:
+    """Invert ``count`` bytes of ``file`` from offset ``at`` (default: the middle of the file); returns ``at``."""
+    data = bytearray(file.read_bytes())
+    at = len(data) // 2 if at is None else at
+    for k in range(at, min(at + count, len(data))):
+        data[k] ^= 0xFF
+    file.write_bytes(bytes(data))
+    return at
+
+
+def truncate(file: Path, fraction: float = 0.5) -> int:
+    """Cut ``file`` to ``fraction`` of its size (a copy or a write that stopped); returns the new size."""
+    data = file.read_bytes()
+    size = int(len(data) * fraction)
+    file.write_bytes(data[:size])
+    return size
+
+
+def corrupt_summary_length(file: Path) -> int:
+    """Set the length field of the first record of ``file``'s summary section to 2**63 (what made the mcap
+    reader allocate until MemoryError); returns the summary's offset."""
+    import struct
+
+    data = bytearray(file.read_bytes())
+    footer_at = len(data) - 8 - 29
+    (summary_start,) = struct.unpack_from("<Q", data, footer_at + 9)
+    assert summary_start, f"{file} has no summary section"
+    struct.pack_into("<Q", data, summary_start + 1, 2**63)
+    file.write_bytes(bytes(data))
+    return summary_start

@@ -273,3 +273,92 @@ def test_camera_file_odometry_start_time_and_mount(mot15: Path, tmp_path: Path) 
     forward = rot[:, 2]  # optical z in base_link: forward and 10 deg down
     np.testing.assert_allclose(forward, [math.cos(math.radians(10)), 0, -math.sin(math.radians(10))], atol=1e-12)
     np.testing.assert_allclose(rot[:, 0], [0, -1, 0], atol=1e-12)  # optical x = right = -y
+
+
+# --- damaged images and a missing seqinfo.ini (sequences made in tmp_path) ---------------------------------
+
+def _zero_scan(path: Path, count: int = 16) -> None:
+    """Zero ``count`` bytes in the middle of the JPEG's entropy-coded data: headers and end marker intact."""
+    data = path.read_bytes()
+    sos = data.index(b"\xff\xda")
+    start = sos + 2 + int.from_bytes(data[sos + 2:sos + 4], "big")
+    mid = (start + len(data) - 2) // 2
+    path.write_bytes(data[:mid] + bytes(count) + data[mid + count:])
+
+
+def _one_error_line(err: str) -> str:
+    lines = [line for line in err.strip().splitlines() if line]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("stmot convert: error: "), err
+    return lines[0]
+
+
+def test_verify_images_catches_what_the_decoder_reports(make_seq, tmp_path: Path) -> None:
+    """Corrupt image data behind intact headers: passed through by the header check (by design: no decode on
+    the fast path), an error naming the file with --verify-images or --raw, a skipped frame with
+    skip_bad_images."""
+    from stmot_ros.bags import BagError, convert_sequence
+
+    seq = make_seq()
+    _zero_scan(seq / "img1" / "000003.jpg")
+    assert convert_sequence(seq, tmp_path / "pass").frames == 6
+    for opts in (ConvertOptions(verify_images=True), ConvertOptions(raw=True)):
+        with pytest.raises(BagError, match=r"frame 3: .*000003\.jpg: corrupt image data \(Corrupt JPEG data"):
+            convert_sequence(seq, tmp_path / "out", opts)
+        assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
+    warnings: list[str] = []
+    res = convert_sequence(seq, tmp_path / "out", ConvertOptions(verify_images=True, skip_bad_images=True),
+                           on_warning=warnings.append)
+    assert [s.frame for s in res.skipped] == [3] and res.frames == 5 and res.topics[T.DETECTIONS] == 5
+    assert len(warnings) == 1 and "frame 3 skipped" in warnings[0] and "000003.jpg" in warnings[0]
+
+
+def test_skip_bad_images_skips_damage_only(make_seq, tmp_path: Path) -> None:
+    """A truncated image is skipped with skip_bad_images; an image of the wrong size is not damage and stays
+    an error (skip_bad_frames skips any bad frame)."""
+    from stmot_ros.bags import BagError, convert_sequence
+
+    seq = make_seq()
+    cut = seq / "img1" / "000002.jpg"
+    cut.write_bytes(cut.read_bytes()[:-200])
+    res = convert_sequence(seq, tmp_path / "a", ConvertOptions(skip_bad_images=True))
+    assert [(s.frame, "truncated JPEG" in s.reason) for s in res.skipped] == [(2, True)]
+    assert cv2.imwrite(str(seq / "img1" / "000005.jpg"), np.zeros((40, 64, 3), np.uint8))
+    with pytest.raises(BagError, match=r"frame 5: .*000005\.jpg: image is 64x40 but seqinfo\.ini says 64x48"):
+        convert_sequence(seq, tmp_path / "b", ConvertOptions(skip_bad_images=True))
+    res = convert_sequence(seq, tmp_path / "c", ConvertOptions(skip_bad_frames=True))
+    assert [s.frame for s in res.skipped] == [2, 5]
+
+
+def test_cli_verify_images_and_skip_bad_images(make_seq, tmp_path: Path, capsys) -> None:
+    from stmot_ros.cli import main
+
+    seq = make_seq()
+    _zero_scan(seq / "img1" / "000004.jpg")
+    out = tmp_path / "out"
+    assert main(["convert", str(seq), "-o", str(out), "-q", "--verify-images"]) == 2
+    assert "000004.jpg: corrupt image data" in _one_error_line(capsys.readouterr().err)
+    assert main(["convert", str(seq), "-o", str(out), "-q", "--verify-images", "--skip-bad-images"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: frame 4 skipped" in err and "000004.jpg" in err
+    assert "1 frame(s) skipped (--skip-bad-images)" in err
+
+
+def test_missing_seqinfo_needs_the_frame_rate(make_seq, tmp_path: Path, capsys) -> None:
+    """The bag's stamps come from the frame rate: without seqinfo.ini it must be given, never guessed."""
+    from stmot_ros.bags import BagError, convert_sequence
+    from stmot_ros.cli import main
+
+    seq = make_seq(seqinfo=False)
+    with pytest.raises(BagError, match=r"seqinfo\.ini: missing, and the bag's stamps need the frame rate"):
+        convert_sequence(seq, tmp_path / "out")
+    with pytest.raises(BagError, match=r"seqinfo\.ini: missing"):
+        convert_sequence(seq, tmp_path / "out", ConvertOptions(skip_bad_frames=True))
+    assert main(["convert", str(seq), "-o", str(tmp_path / "out"), "-q"]) == 2
+    assert "give it (--frame-rate)" in _one_error_line(capsys.readouterr().err)
+    assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
+    assert main(["convert", str(seq), "-o", str(tmp_path / "out"), "-q", "--frame-rate", "12.5"]) == 0
+    meta = yaml.safe_load((tmp_path / "out" / seq.name / "metadata.yaml").read_text())
+    custom = meta["rosbag2_bagfile_information"]["custom_data"]
+    assert custom["stmot.frame_rate"] == "12.5"
+    assert meta["rosbag2_bagfile_information"]["duration"]["nanoseconds"] == frame_stamp_ns(0, 6, 12.5)

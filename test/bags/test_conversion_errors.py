@@ -49,8 +49,10 @@ def test_missing_frame_without_seqinfo(make_seq: SeqFactory, tmp_path: Path) -> 
     (seq / "img1" / "000002.jpg").unlink()
     # without seqinfo.ini the length is the image count (5), so frame 6's rows are out of range
     with pytest.raises(BagError, match=r"det\.txt:11: frame is > the sequence length 5"):
-        convert_sequence(seq, tmp_path / "out")
-    res, warnings = convert_skipping(seq, tmp_path / "out")  # tolerant: frames 1..6 (the largest number)
+        convert_sequence(seq, tmp_path / "out", ConvertOptions(default_frame_rate=25.0))
+    warnings: list[str] = []  # tolerant: frames 1..6 (the largest number)
+    res = convert_sequence(seq, tmp_path / "out", ConvertOptions(skip_bad_frames=True, default_frame_rate=25.0),
+                           on_warning=warnings.append)
     assert [s.frame for s in res.skipped] == [2] and res.frames == 5
     assert any("000002.jpg: image file is missing" in w for w in warnings)
 

@@ -154,3 +154,71 @@ def test_export_of_a_sequence_with_skipped_frames(make_seq: SeqFactory, tmp_path
     rows, _, clock, _ = read_topic_rows(res.bag, T.GROUND_TRUTH)
     assert sorted(set(rows[:, 0].tolist())) == [2, 3, 4, 5] and clock.source == "custom_data"
     assert rows[0].tolist() == [2, 1, 3, 2, 12, 22, 1]
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_a_damaged_bag_is_one_line_and_exit_2(make_seq: SeqFactory, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture) -> None:
+    from .formats import corrupt_summary_length, flip_bytes, truncate
+
+    bag = convert_sequence(make_seq(frames=6), tmp_path / "out").bag
+    file = bag / "SEQ-01.mcap"
+    original = file.read_bytes()
+    out = tmp_path / "gt.txt"
+    args = ["export", str(bag), "--topic", T.GROUND_TRUTH, "-o", str(out)]
+    flip_bytes(file)  # was: 12 rows written, exit 0
+    assert main(args) == 2
+    line = one_line(capsys.readouterr().err)
+    assert str(file) in line and "chunk CRC mismatch" in line and "at byte offset" in line
+    file.write_bytes(original)
+    corrupt_summary_length(file)  # was: a MemoryError traceback
+    assert main(args) == 2
+    assert "summary section CRC mismatch" in one_line(capsys.readouterr().err)
+    file.write_bytes(original)
+    truncate(file, 0.5)
+    assert main(args) == 2
+    assert "without a footer" in one_line(capsys.readouterr().err)
+    assert not out.exists()
+    file.write_bytes(original)
+    assert main(args) == 0 and len(out.read_text().splitlines()) == 12
+
+
+def incomplete_bag(path: Path, frames: int, expected: int | None, reason: str = "the node went away") -> Path:
+    """A recording of ``frames`` /tracks frames (10 Hz) marked incomplete, as the recorder marks it."""
+    bag = tracks_bag(path, [T0 + k * STEP for k in range(frames)], [[("1", (1, 1, 2, 2))]] * frames,
+                     camera_stamps=[T0 + k * STEP for k in range(max(frames, 2))])
+    meta = bag / "metadata.yaml"
+    marks = {"stmot.complete": "false", "stmot.incomplete_reason": reason,
+             **({"stmot.frames_expected": str(expected)} if expected is not None else {})}
+    text = meta.read_text().replace("  custom_data: {}\n", "  custom_data:\n" + "".join(
+        f"    {k}: '{v}'\n" for k, v in marks.items()))
+    assert "stmot.complete" in text
+    meta.write_text(text)
+    return bag
+
+
+def test_an_incomplete_recording_is_refused_unless_allowed(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import json
+
+    bag = incomplete_bag(tmp_path / "rec", 108, 179)
+    out = tmp_path / "res" / "SEQ.txt"
+    assert main(["export", str(bag), "-o", str(out)]) == 2  # was: exit 0 on 108 of 179 frames
+    line = one_line(capsys.readouterr().err)
+    assert "an incomplete recording (the node went away): 108 of 179 frames (71 missing) on /tracks" in line
+    assert "--allow-incomplete" in line and not out.exists()
+    assert main(["export", str(bag), "-o", str(out), "--allow-incomplete"]) == 0
+    cap = capsys.readouterr()
+    assert "108 messages -> 108 rows" in cap.out and "108 of 179 frames (71 missing)" in cap.err
+    side = json.loads((tmp_path / "res" / "SEQ.txt.incomplete").read_text())
+    assert side["frames_missing"] == 71 and side["reason"] == "the node went away"
+    res = export_topic(incomplete_bag(tmp_path / "unknown", 3, None), "/tracks", tmp_path / "u.txt",
+                       allow_incomplete=True)
+    assert res.incomplete is not None and res.incomplete.counts() == "3 frames (how many were expected is unknown)"
+    complete = tracks_bag(tmp_path / "ok", [T0, T0 + STEP], [[("1", (1, 1, 1, 1))], [("1", (2, 2, 1, 1))]])
+    assert export_topic(complete, "/tracks", out).incomplete is None
+    assert not (tmp_path / "res" / "SEQ.txt.incomplete").exists()  # a stale sidecar is removed

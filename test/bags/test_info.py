@@ -75,3 +75,67 @@ def test_info_errors(tmp_path: Path, make_seq: SeqFactory, capsys: pytest.Captur
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 9\n")
     with pytest.raises(BagError, match="missing or malformed field 'relative_file_paths'"):
         bag_info(bag)
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_info_reads_the_file_summary_and_reports_damage(make_seq: SeqFactory, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture) -> None:
+    import shutil
+
+    from .formats import corrupt_summary_length, truncate
+
+    bag = convert_sequence(make_seq(frames=6), tmp_path / "out").bag
+    file = bag / "SEQ-01.mcap"
+    original = file.read_bytes()
+    # metadata.yaml that disagrees with the file: the file's statistics are shown, and the difference said
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("message_count: 31", "message_count: 356"))
+    assert main(["info", str(bag)]) == 0
+    cap = capsys.readouterr()
+    assert "Messages:          31" in cap.out and "metadata.yaml says 356 messages" in cap.err
+    size = truncate(file, 0.5)  # was "Messages: 356", exit 0
+    assert main(["info", str(bag)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert str(file) in line and f"at byte offset {size}" in line and "without a footer" in line
+    file.write_bytes(b"")
+    assert main(["info", str(bag)]) == 2
+    assert "empty file" in one_line(capsys.readouterr().err)
+    file.write_bytes(original)
+    at = corrupt_summary_length(file)
+    assert main(["info", str(bag)]) == 2
+    assert f"at byte offset {at}" in one_line(capsys.readouterr().err)
+    lone = tmp_path / "lone.mcap"
+    shutil.copyfile(file, lone)
+    assert main(["info", str(lone)]) == 2
+    assert f"{lone}: summary section CRC mismatch" in one_line(capsys.readouterr().err)
+
+
+def test_info_check_reads_every_record(make_seq: SeqFactory, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from .formats import flip_bytes
+
+    bag = convert_sequence(make_seq(frames=6), tmp_path / "out").bag
+    assert main(["info", "--check", str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"{bag / 'SEQ-01.mcap'}: OK: ") and "31 messages, all 1 chunk CRCs verified" in out
+    at = flip_bytes(bag / "SEQ-01.mcap")  # 64 bytes in the middle: info alone reads only the summary
+    assert main(["info", str(bag)]) == 0
+    capsys.readouterr()
+    assert main(["info", "--check", str(bag)]) == 2
+    out = capsys.readouterr().out
+    assert "DAMAGED: chunk CRC mismatch" in out and "at byte offset" in out
+    assert int(out.rsplit("at byte offset ", 1)[1]) <= at
+
+
+def test_info_says_a_recording_is_incomplete(make_seq: SeqFactory, tmp_path: Path,
+                                            capsys: pytest.CaptureFixture) -> None:
+    bag = convert_sequence(make_seq(frames=6), tmp_path / "out").bag
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("  custom_data:\n", "  custom_data:\n    stmot.complete: 'false'\n"
+                                             "    stmot.incomplete_reason: node gone\n"))
+    assert main(["info", str(bag)]) == 0
+    assert "an incomplete recording (node gone)" in capsys.readouterr().err

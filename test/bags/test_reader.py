@@ -38,3 +38,22 @@ def test_reader(make_seq: SeqFactory, tmp_path: Path) -> None:
     with pytest.raises(BagError, match="not a rosbag2 bag"):
         with BagReader(tmp_path):
             pass
+
+
+def test_a_damaged_mcap_file_is_a_damage_naming_the_offset(make_seq: SeqFactory, tmp_path: Path) -> None:
+    from stmot_ros.bags.integrity import Damage
+
+    from .formats import flip_bytes, truncate
+
+    bag = convert_sequence(make_seq(frames=4, fps=10), tmp_path).bag
+    file = bag / "SEQ-01.mcap"
+    original = file.read_bytes()
+    flip_bytes(file)  # rosbags alone reads such a chunk without noticing
+    with BagReader(bag) as r:  # the summary is intact: opening works
+        with pytest.raises(Damage, match=rf"{file}: chunk CRC mismatch .* at byte offset \d+$"):
+            list(r.messages(T.DETECTIONS))
+    file.write_bytes(original)
+    truncate(file, 0.5)
+    with pytest.raises(Damage, match="without a footer"):
+        with BagReader(bag):
+            pass

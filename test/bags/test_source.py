@@ -69,3 +69,20 @@ def test_tolerant_open_keeps_file_level_errors(make_seq: SeqFactory) -> None:
         open_source(seq)
     with pytest.raises(BagError, match=r"seqinfo\.ini: cannot read sequence info"):
         open_source(seq, skip_bad_frames=True)
+
+
+def test_no_seqinfo_needs_a_frame_rate(make_seq: SeqFactory) -> None:
+    seq = make_seq(seqinfo=False)
+    for skip in (False, True):
+        with pytest.raises(BagError, match=r"seqinfo\.ini: missing, and the bag's stamps need the frame rate"):
+            open_source(seq, skip_bad_frames=skip)
+    src = open_source(seq, default_frame_rate=12.5)
+    assert src.seq.info.frame_rate == 12.5 and src.seq.info.length == 6 and not src.seq.info.frame_rate_assumed
+
+
+def test_tolerant_open_without_seqinfo_names_a_bad_first_image(make_seq: SeqFactory) -> None:
+    seq = make_seq(seqinfo=False)
+    first = seq / "img1" / "000001.jpg"
+    first.write_bytes(first.read_bytes()[:-50])
+    with pytest.raises(BagError, match=r"000001\.jpg: truncated JPEG"):
+        open_source(seq, skip_bad_frames=True, default_frame_rate=25.0)

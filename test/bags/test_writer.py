@@ -158,3 +158,72 @@ def test_chunk_crcs_are_checked(tmp_path: Path) -> None:
     data[at + 500] ^= 0xFF
     with pytest.raises(CRCValidationError):
         list(make_reader(io.BytesIO(bytes(data)), validate_crcs=True).iter_messages())
+
+
+def test_data_section_crc_is_written_and_checked(tmp_path: Path) -> None:
+    from stmot_ros.bags.integrity import scan
+
+    data = write_bag(tmp_path / "bag", [100, 200])
+    reader = StreamReader(io.BytesIO(data), validate_crcs=True)
+    assert len(list(reader.records)) > 0  # the mcap reader validates the data section CRC as well
+    found = scan(tmp_path / "bag" / "bag.mcap")
+    assert found.damage is None and found.chunks_without_crc == 0
+
+
+def test_crash_safe_writes_flush_whole_chunks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With flush_messages, every N messages are a chunk on disk; with flush_interval, poll() (the caller's
+    timer) flushes what waits longer than the interval; metadata.yaml of the hidden folder follows them."""
+    from stmot_ros.bags.integrity import scan
+
+    clock = [100.0]
+    monkeypatch.setattr(bag_writer.time, "monotonic", lambda: clock[0])
+    w = BagWriter(tmp_path / "b", flush_messages=4, flush_interval=1.0)
+    w.open()
+    try:
+        t = w.add_topic("/t", TIME, T.STREAM_QOS)
+        hidden = w.partial_folder
+        assert hidden is not None and only(hidden) == ["b.mcap", "metadata.yaml"]
+        meta = yaml.safe_load((hidden / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert meta["message_count"] == 0 and meta["custom_data"]["stmot.complete"] == "false"
+        assert [x["topic_metadata"]["name"] for x in meta["topics_with_message_count"]] == ["/t"]
+        for i in range(6):
+            w.write(t, 10 + i, time_cdr(i))
+        assert w.flushes == 1 and scan(hidden / "b.mcap").messages == 4  # what a kill would leave
+        assert not w.poll()  # the two waiting messages are not a second old yet
+        clock[0] += 1.0
+        assert w.poll() and w.flushes == 2 and scan(hidden / "b.mcap").messages == 6
+        meta = yaml.safe_load((hidden / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert meta["message_count"] == 6 and meta["duration"]["nanoseconds"] == 5
+        w.write(t, 20, time_cdr(7))
+        clock[0] += 1.5
+        w.write(t, 21, time_cdr(8))  # the write path flushes too, once the oldest waiting one is 1 s old
+        assert w.flushes == 3
+    finally:
+        w.close()
+    meta = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == 8 and "stmot.complete" not in meta["custom_data"]
+    assert scan(tmp_path / "b" / "b.mcap").damage is None
+
+
+def test_stale_partial_folders_are_reported_not_deleted(tmp_path: Path) -> None:
+    stale = tmp_path / ".b.partial-deadbeef"
+    (stale / "b").mkdir(parents=True)
+    said: list[str] = []
+    with BagWriter(tmp_path / "b", on_warning=said.append) as w:
+        w.add_topic("/t", TIME, T.STREAM_QOS)
+    assert w.stale == [stale] and stale.is_dir()
+    (line,) = said
+    assert str(stale) in line and "stmot reindex" in line
+
+
+def test_keep_on_failure_keeps_the_hidden_folder(tmp_path: Path) -> None:
+    w = BagWriter(tmp_path / "b", keep_on_failure=True, flush_messages=1)
+    w.open()
+    t = w.add_topic("/t", TIME, T.STREAM_QOS)
+    w.write(t, 1, time_cdr(1))
+    hidden = w.partial_folder
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "x.txt").write_text("not a bag")  # appears meanwhile: the bag cannot be moved there
+    with pytest.raises(BagError, match=f"output bag exists.*the finished bag is kept at {hidden}"):
+        w.close()
+    assert (hidden / "b.mcap").is_file() and (hidden / "metadata.yaml").is_file()

@@ -118,3 +118,56 @@ def test_recording_metadata_of_a_converted_bag(mot15: Path, tmp_path: Path) -> N
 def test_recording_metadata_without_a_frame_clock_warns(bag30: BagInfo, capsys: pytest.CaptureFixture[str]) -> None:
     assert recording_metadata(bag30.path) == {"stmot.source_bag": str(bag30.path.resolve())}
     assert "stmot replay: warning: the recording gets no frame clock" in capsys.readouterr().err
+
+
+def converted_bag(root: Path) -> Path:
+    """A small bag of ``stmot convert`` (chunk CRCs written), from a generated sequence."""
+    from stmot_ros.bags import convert_sequence
+    from test.bags.conftest import write_sequence
+
+    return convert_sequence(write_sequence(root / "data", frames=6), root / "bags").bag
+
+
+def test_a_damaged_bag_is_one_error_naming_the_file_and_offset(tmp_path: Path) -> None:
+    from test.bags.formats import corrupt_summary_length, flip_bytes, truncate
+
+    bag = converted_bag(tmp_path)
+    file = bag / "SEQ-01.mcap"
+    original = file.read_bytes()
+    flip_bytes(file)  # was: played, the flipped bytes published
+    reader = open_reader(bag)
+    try:
+        with pytest.raises(ReplayError, match=rf"bag {bag}: cannot be read: {file}: chunk CRC mismatch .* at byte "
+                                              rf"offset \d+$"):
+            list(reader.messages())
+    finally:
+        reader.close()
+    file.write_bytes(original)
+    at = corrupt_summary_length(file)  # was: an empty reason
+    with pytest.raises(ReplayError, match=rf"{file}: summary section CRC mismatch .* at byte offset {at}$"):
+        open_reader(bag)
+    file.write_bytes(original)
+    size = truncate(file, 0.5)
+    with pytest.raises(ReplayError, match=rf"{file}: file ends without a footer .* at byte offset {size}$"):
+        open_reader(bag)
+    file.write_bytes(original)
+    reader = open_reader(bag)
+    try:
+        assert len(list(reader.messages())) == 31  # the whole file plays, read with its CRCs checked
+    finally:
+        reader.close()
+
+
+def test_stmot_replay_of_a_truncated_bag_exits_2_with_one_line(tmp_path: Path, domain) -> None:  # noqa: ANN001
+    import subprocess
+    import sys
+
+    from test.bags.formats import truncate
+
+    bag = converted_bag(tmp_path)
+    truncate(bag / "SEQ-01.mcap", 0.5)
+    proc = subprocess.run([sys.executable, "-m", "stmot_ros.replay.cli", str(bag), "--rate", "0"],
+                          env=domain.env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith("stmot replay: error: ") and "without a footer" in line and "byte offset" in line

@@ -76,7 +76,8 @@ def test_record_the_echo_node(bag30: BagInfo, domain: DomainClaim, tmp_path: Pat
     meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     # the played bag has no frame clock (no custom_data, no camera_info): only where it came from
-    assert meta["custom_data"] == {"stmot.log_time": "receive", "stmot.source_bag": str(bag30.path.resolve())}
+    assert meta["custom_data"] == {"stmot.log_time": "receive", "stmot.source_bag": str(bag30.path.resolve()),
+                                   "stmot.complete": "true"}
     topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
     assert topics["/tracks"]["type"] == DET_T
     assert topics["/tracks"]["type_description_hash"].startswith("RIHS01_")
@@ -110,11 +111,11 @@ def test_sigint_midway_leaves_a_valid_bag(bag100: BagInfo, domain: DomainClaim, 
     try:
         echo.wait_line("echo 20")  # midway through the 100 frames (4 s at 25 Hz)
         player.signal(signal.SIGINT)
-        assert player.finish() == 130, player.stderr
+        assert player.finish() == 0, player.stderr  # a stop asked for is a clean exit
     finally:
         player.stop()
         echo.stop()
-    assert "stopped by SIGINT" in player.stderr
+    assert "interrupted by SIGINT" in player.stderr and "marked incomplete" in player.stderr
     assert out.is_dir() and no_partials(tmp_path)
     msgs = read_rosbags(out)["/tracks"]
     assert 10 <= len(msgs) < 100  # 20 echoed before the signal; the last ones may still have been in flight
@@ -123,6 +124,7 @@ def test_sigint_midway_leaves_a_valid_bag(bag100: BagInfo, domain: DomainClaim, 
     assert len(decoded) == len(msgs) and decoded[-1].detections[0].id == f"d{len(msgs) - 1}"
     meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["message_count"] == len(msgs)
+    assert meta["custom_data"]["stmot.complete"] == "false"  # the replay did not finish
 
 
 def test_sigterm_also_closes_the_bag(bag100: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
@@ -134,7 +136,7 @@ def test_sigterm_also_closes_the_bag(bag100: BagInfo, domain: DomainClaim, tmp_p
     try:
         echo.wait_line("echo 5")
         player.signal(signal.SIGTERM)
-        assert player.finish() == 143, player.stderr
+        assert player.finish() == 0, player.stderr
     finally:
         player.stop()
         echo.stop()
@@ -187,6 +189,9 @@ def test_recorder_context_manager(ros_domain: DomainClaim, tmp_path: Path) -> No
     assert [m.data for _, m in msgs] == [f"hello {i}" for i in range(5)]
     assert [m.data for m in read_mcap(out)["/chatter"]] == [f"hello {i}" for i in range(5)]
     assert no_partials(tmp_path)
+    custom = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+    assert (custom["stmot.complete"], custom["stmot.incomplete_reason"]) == ("false", "interrupted")
+    assert not rec.report.complete and rec.report.to_json()["incomplete_reason"] == "interrupted"
 
 
 def test_recorder_needs_a_publisher_or_a_type(ros_domain: DomainClaim, tmp_path: Path) -> None:  # noqa: F811
@@ -200,3 +205,70 @@ def test_recorder_needs_a_publisher_or_a_type(ros_domain: DomainClaim, tmp_path:
     assert rec.report.counts == {"/nobody": 0}
     with Reader(tmp_path / "y") as r:
         assert [c.msgtype for c in r.connections] == ["std_msgs/msg/String"]
+
+
+def custom_data(bag: Path) -> dict[str, str]:
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+
+
+def test_completion_is_marked(ros_domain: DomainClaim, tmp_path: Path) -> None:  # noqa: F811
+    types = {"/nobody": "std_msgs/msg/String"}
+    with Recorder(tmp_path / "done", ["/nobody"], types=types, shm_profile=False) as rec:
+        pass
+    assert custom_data(tmp_path / "done")["stmot.complete"] == "true" and rec.report.complete
+    with Recorder(tmp_path / "cut", ["/nobody"], types=types, shm_profile=False) as rec:
+        rec.mark_incomplete("the node went away", frames_expected=179, frames_played=108)
+    custom = custom_data(tmp_path / "cut")
+    assert {k: v for k, v in custom.items() if k != "stmot.log_time"} == {
+        "stmot.complete": "false", "stmot.incomplete_reason": "the node went away",
+        "stmot.frames_expected": "179", "stmot.frames_played": "108"}
+    assert not rec.report.complete and rec.report.incomplete_reason == "the node went away"
+
+
+def partial_count(folder: Path) -> int:
+    """Messages that the hidden folder of a running recording holds on disk (its metadata.yaml, refreshed at
+    each flush); 0 while there is none."""
+    for meta in folder.glob(".*.partial-*/*/metadata.yaml"):
+        try:
+            return int(yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"])
+        except (OSError, TypeError, KeyError, yaml.YAMLError):
+            return 0
+    return 0
+
+
+def test_kill_9_leaves_a_recording_that_reindex_recovers(bag100: BagInfo, domain: DomainClaim,
+                                                          tmp_path: Path) -> None:
+    """SIGKILL of ``stmot replay --record`` mid-stream: the hidden folder holds every message flushed (at most
+    FLUSH_INTERVAL after it arrived), and ``stmot reindex`` makes a valid bag of them. (Before: a 0-byte .mcap.)"""
+    from stmot_ros.cli import main
+    from test.replay.helpers import until
+
+    env = domain.env()
+    echo = node("echo", [], env)
+    out = tmp_path / "rec"
+    player = replay([str(bag100.path), "--rate", "1", "--wait-for-subscribers", "1", "--wait-topics", DETS,
+                     "--record", str(out), "--record-topics", "/tracks"], env)
+    try:
+        until(lambda: partial_count(tmp_path) >= 20, "20 recorded messages on disk", timeout=60)
+        on_disk = partial_count(tmp_path)
+        player.signal(signal.SIGKILL)
+        assert player.finish() == -signal.SIGKILL
+    finally:
+        player.stop()
+        echo.stop()
+    (hidden,) = tmp_path.glob(".rec.partial-*")
+    assert not out.exists()
+    # a later recording to the same name reports the leftover (never deletes it)
+    again = replay([str(bag100.path), "--rate", "0", "--topics", DETS, "--record", str(out), "--record-topics",
+                    DETS, "--record-idle", "0.2"], env)
+    assert again.finish() == 0, again.stderr
+    assert str(hidden) in again.stderr and "stmot reindex" in again.stderr and hidden.is_dir()
+    recovered = tmp_path / "recovered"
+    assert main(["reindex", str(hidden), "-o", str(recovered)]) == 0
+    msgs = read_rosbags(recovered)["/tracks"]
+    assert on_disk <= len(msgs) < 100
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in msgs] == bag100.stamps[:len(msgs)]
+    assert len(read_mcap(recovered)["/tracks"]) == len(msgs)  # the independent decoder too
+    custom = custom_data(recovered)
+    assert custom["stmot.complete"] == "false" and custom["stmot.log_time"] == "receive"
+    assert "stmot.source_bag" in custom  # the recording's custom_data, written at open, survives the kill

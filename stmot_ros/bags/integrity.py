@@ -1,0 +1,371 @@
+"""MCAP integrity: find the first damaged byte of an MCAP file, read its summary safely, and read messages with
+every chunk's CRC checked.
+
+An MCAP file is ``magic, Header, data records (chunks, message indexes, metadata...), DataEnd, summary
+section, Footer, magic``. The records are parsed with the ``mcap`` package's record classes
+(:mod:`mcap.records`) and chunks are opened and CRC-checked with its :func:`mcap.stream_reader.breakup_chunk`;
+this module walks the records itself only to know the byte offset of each one, and checks every record's
+length against the file size before reading it (so a corrupted length cannot ask for gigabytes: the
+``MemoryError`` a damaged summary gave the ``mcap`` reader). What is checked:
+
+* the magic at both ends, each record's length (within the file) and layout (it parses);
+* every chunk's CRC of its uncompressed data (a chunk whose CRC is 0 was written without one and is counted
+  in :attr:`Scan.chunks_without_crc`), and the records inside it; the message indexes after a chunk against
+  the messages in it;
+* the data section CRC (``DataEnd``) and the summary section CRC (``Footer``) when they are not 0.
+
+Every problem is a :class:`Damage` (a :class:`~stmot_ros.bags.errors.BagError`) whose one-line message names
+the file and the byte offset of the record that is wrong (for a file cut off mid-write: the offset where it
+ends). :func:`scan` reads every record (``stmot info --check``, ``stmot reindex``); :func:`read_summary` only
+the footer and the summary section (``stmot info``, opening a bag). The readers read messages with rosbags,
+which checks each chunk's CRC as it reads it (twice as fast as the ``mcap`` reader on big image bags), and
+turn any failure into the :class:`Damage` that :func:`damage_behind` finds with a scan.
+"""
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.stream_reader import CRCValidationError, breakup_chunk
+
+from stmot_ros.bags.errors import BagError
+
+__all__ = ["Damage", "Scan", "Summary", "damage_behind", "read_header", "read_summary", "scan"]
+
+MAGIC = b"\x89MCAP0\r\n"
+_HEAD = 9  # opcode (1 byte) + record length (8 bytes)
+_FOOTER_LEN = _HEAD + 20  # summary_start, summary_offset_start (8 bytes each), summary_crc (4)
+_RECORDS: dict[int, Any] = {
+    Opcode.HEADER: Header, Opcode.FOOTER: Footer, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
+    Opcode.MESSAGE: Message, Opcode.CHUNK: Chunk, Opcode.MESSAGE_INDEX: MessageIndex,
+    Opcode.CHUNK_INDEX: ChunkIndex, Opcode.ATTACHMENT: Attachment, Opcode.ATTACHMENT_INDEX: AttachmentIndex,
+    Opcode.STATISTICS: Statistics, Opcode.METADATA: Metadata, Opcode.METADATA_INDEX: MetadataIndex,
+    Opcode.SUMMARY_OFFSET: SummaryOffset, Opcode.DATA_END: DataEnd,
+}
+
+
+class Damage(BagError):
+    """An MCAP file is truncated or corrupted at byte ``offset``; the message is one line naming the file."""
+
+    def __init__(self, path: Path, offset: int, reason: str) -> None:
+        super().__init__(f"{path}: {reason} at byte offset {offset}")
+        self.path, self.offset, self.reason = path, offset, reason
+
+
+def _name(op: int) -> str:
+    try:
+        return Opcode(op).name.lower()
+    except ValueError:
+        return f"opcode 0x{op:02x}"
+
+
+def _parse(path: Path, pos: int, op: int, body: bytes) -> Any:
+    """The record of opcode ``op`` from its ``body`` (None for a user-defined opcode >= 0x80)."""
+    cls = _RECORDS.get(op)
+    if cls is None:
+        if op >= 0x80:
+            return None
+        raise Damage(path, pos, f"unknown MCAP record opcode 0x{op:02x} (corrupted data)")
+    stream = ReadDataStream(io.BytesIO(body))
+    try:
+        rec = cls.read(stream, len(body)) if op == Opcode.MESSAGE else cls.read(stream)
+    except Exception as e:  # noqa: BLE001 - EndOfFile, struct.error, UnicodeDecodeError ... of a bad record
+        raise Damage(path, pos, f"malformed {_name(op)} record ({type(e).__name__}: {e})") from None
+    if stream.count > len(body):
+        raise Damage(path, pos, f"malformed {_name(op)} record (its fields overrun its length)")
+    return rec
+
+
+def _records(f: IO[bytes], path: Path, size: int, start: int, *, until_footer: bool = True,
+             crc: list[int] | None = None) -> Iterator[tuple[int, int, Any, bytes]]:
+    """(offset, opcode, record, raw bytes) of the top-level records from ``start`` up to the Footer (included).
+    ``crc`` (a one-element list) accumulates the CRC32 of the bytes before each record's start."""
+    pos = start
+    f.seek(pos)
+    while True:
+        if pos >= size:
+            raise Damage(path, pos, "file ends without a footer (truncated, or still being written)")
+        head = f.read(_HEAD)
+        if len(head) < _HEAD:
+            raise Damage(path, pos, "file ends inside a record header (truncated)")
+        op, length = struct.unpack("<BQ", head)
+        if length > size - pos - _HEAD:
+            raise Damage(path, pos, f"{_name(op)} record of {length} bytes runs past the end of the file "
+                                    f"({size} bytes): truncated or corrupted")
+        body = f.read(length)
+        rec = _parse(path, pos, op, body)
+        raw = head + body
+        yield pos, op, rec, raw
+        if crc is not None:
+            crc[0] = zlib.crc32(raw, crc[0])
+        pos += len(raw)
+        if op == Opcode.FOOTER and until_footer:
+            return
+
+
+def _open(path: Path) -> tuple[IO[bytes], int]:
+    try:
+        f = path.open("rb")
+    except OSError as e:
+        raise BagError(f"{path}: cannot read: {e.strerror or e}") from None
+    size = path.stat().st_size
+    if size == 0:
+        f.close()
+        raise Damage(path, 0, "empty file (0 bytes, no MCAP data)")
+    if size < len(MAGIC) or f.read(len(MAGIC)) != MAGIC:
+        f.close()
+        raise Damage(path, 0, "not an MCAP file (no MCAP magic)" if size >= len(MAGIC)
+                     else f"file of {size} bytes ends inside the MCAP magic (truncated)")
+    return f, size
+
+
+@dataclass
+class Summary:
+    """What a file's summary section says (``statistics`` None when it has none)."""
+
+    statistics: Statistics | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    metadata_indexes: list[MetadataIndex] = field(default_factory=list)
+
+    def counts(self) -> dict[str, int]:
+        """Messages per topic, from the statistics (empty without them)."""
+        out: dict[str, int] = {}
+        if self.statistics is not None:
+            for cid, n in self.statistics.channel_message_counts.items():
+                topic = self.channels[cid].topic if cid in self.channels else f"channel {cid}"
+                out[topic] = out.get(topic, 0) + int(n)
+        return out
+
+
+def read_header(path: Path | str) -> Header | None:
+    """The Header record of the MCAP file ``path`` (None when the first record is not one); Damage when the
+    file is empty or not MCAP."""
+    path = Path(path)
+    f, size = _open(path)
+    with f:
+        try:
+            for _pos, _op, rec, _ in _records(f, path, size, len(MAGIC)):
+                return rec if isinstance(rec, Header) else None
+        except Damage:
+            return None
+    return None
+
+
+def read_summary(path: Path | str) -> Summary | None:
+    """The summary section of the MCAP file ``path`` (its CRC checked), or None when the file has a footer
+    but no summary. :class:`Damage` when it is empty, truncated (no footer) or the summary is corrupted."""
+    path = Path(path)
+    f, size = _open(path)
+    with f:
+        foot_at = size - len(MAGIC) - _FOOTER_LEN
+        if foot_at < len(MAGIC):
+            raise Damage(path, size, "file ends without a footer (truncated, or still being written)")
+        f.seek(size - len(MAGIC))
+        if f.read(len(MAGIC)) != MAGIC:
+            raise Damage(path, size, "file ends without a footer (truncated, or still being written)")
+        f.seek(foot_at)
+        head = f.read(_FOOTER_LEN)
+        if head[0] != Opcode.FOOTER:
+            raise Damage(path, foot_at, "no footer record before the closing magic (corrupted)")
+        footer = _parse(path, foot_at, Opcode.FOOTER, head[_HEAD:])
+        if footer.summary_start == 0:
+            return None
+        if not len(MAGIC) <= footer.summary_start <= foot_at:
+            raise Damage(path, foot_at, f"footer points to a summary at {footer.summary_start}, outside the file")
+        if footer.summary_crc:
+            f.seek(footer.summary_start)
+            got = zlib.crc32(f.read(foot_at + _HEAD + 16 - footer.summary_start))
+            if got != footer.summary_crc:
+                raise Damage(path, footer.summary_start, f"summary section CRC mismatch (stored "
+                                                         f"{footer.summary_crc:#010x}, computed {got:#010x})")
+        summary = Summary()
+        for pos, op, rec, _ in _records(f, path, foot_at + _FOOTER_LEN, footer.summary_start):
+            if isinstance(rec, Statistics):
+                summary.statistics = rec
+            elif isinstance(rec, Schema):
+                summary.schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                summary.channels[rec.id] = rec
+            elif isinstance(rec, ChunkIndex):
+                if rec.chunk_start_offset + rec.chunk_length > footer.summary_start:
+                    raise Damage(path, pos, f"chunk index points to a chunk at {rec.chunk_start_offset} beyond "
+                                            f"the data section")
+                summary.chunk_indexes.append(rec)
+            elif isinstance(rec, MetadataIndex):
+                summary.metadata_indexes.append(rec)
+        return summary
+
+
+@dataclass
+class Scan:
+    """What :func:`scan` found: records up to the first damage (``damage`` None when the file is whole)."""
+
+    path: Path
+    size: int
+    damage: Damage | None = None          # the first problem found
+    skipped: list[Damage] = field(default_factory=list)  # bad chunks passed over (``keep_going``)
+    stopped: Damage | None = None         # what ended the scan before the footer (truncation, bad framing)
+    header: Header | None = None
+    footer: Footer | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)  # channel id -> messages in whole chunks
+    metadata: list[Metadata] = field(default_factory=list)
+    chunks: int = 0
+    chunk_offsets: list[int] = field(default_factory=list)  # of the whole chunks
+    chunks_without_crc: int = 0
+    records: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+    data_end: int = 0  # offset just after the last whole record of the data section before any damage
+    skipped_bytes: int = 0  # bytes of the chunks passed over
+
+    @property
+    def messages(self) -> int:
+        return sum(self.counts.values())
+
+    def topic_counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for cid, n in self.counts.items():
+            topic = self.channels[cid].topic if cid in self.channels else f"channel {cid}"
+            out[topic] = out.get(topic, 0) + n
+        return out
+
+
+OnMessage = Callable[[Schema | None, Channel, Message], None]
+
+
+def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: bool = False) -> Scan:
+    """Read every record of the MCAP file ``path`` and check it (see the module doc); stops at the first
+    damage and records it in :attr:`Scan.damage` rather than raising (except for a file that cannot be
+    opened or has no MCAP magic). With ``keep_going``, a chunk whose CRC or contents are bad is passed over
+    (listed in :attr:`Scan.skipped`) when the records around it are intact. ``on_message`` receives (schema,
+    channel, message) of every message of the whole, CRC-checked chunks (and top-level messages), in file
+    order."""
+    path = Path(path)
+    f, size = _open(path)
+    result = Scan(path, size, data_end=len(MAGIC))
+    crc = [zlib.crc32(MAGIC)]
+    in_summary = False
+    in_chunk: dict[int, list[int]] | None = None  # the last whole chunk: channel id -> its log times
+    with f:
+        try:
+            for pos, op, rec, raw in _records(f, path, size, len(MAGIC), crc=crc):
+                result.records += 1
+                if isinstance(rec, Chunk):
+                    if in_summary:
+                        raise Damage(path, pos, "chunk record after the data section ended (corrupted)")
+                    try:
+                        inner = _open_chunk(path, pos, rec)
+                    except Damage as d:
+                        if not keep_going:
+                            raise
+                        result.damage = result.damage or d
+                        result.skipped.append(d)
+                        result.skipped_bytes += len(raw)
+                        inner, in_chunk = [], None
+                    else:
+                        result.chunks += 1
+                        result.chunk_offsets.append(pos)
+                        result.chunks_without_crc += rec.uncompressed_crc == 0
+                        in_chunk = {}
+                    for r in inner:
+                        _take(result, r, on_message, path, pos)
+                        if isinstance(r, Message) and in_chunk is not None:
+                            in_chunk.setdefault(r.channel_id, []).append(r.log_time)
+                elif isinstance(rec, MessageIndex):
+                    if in_chunk is not None and sorted(t for t, _ in rec.records) != \
+                            sorted(in_chunk.get(rec.channel_id, [])):
+                        raise Damage(path, pos, f"message index of channel {rec.channel_id} does not match the "
+                                                f"messages of the chunk before it")
+                elif isinstance(rec, (Schema, Channel, Message)):
+                    _take(result, rec, on_message, path, pos)
+                elif isinstance(rec, Header):
+                    result.header = rec
+                elif isinstance(rec, Metadata):
+                    result.metadata.append(rec)
+                elif isinstance(rec, DataEnd):
+                    if rec.data_section_crc and rec.data_section_crc != crc[0] and not result.skipped:
+                        raise Damage(path, pos, f"data section CRC mismatch (stored {rec.data_section_crc:#010x}, "
+                                                f"computed {crc[0]:#010x})")
+                    in_summary = True
+                elif isinstance(rec, Footer):
+                    result.footer = rec
+                    f.seek(pos + _FOOTER_LEN)
+                    if f.read(len(MAGIC)) != MAGIC:
+                        raise Damage(path, pos + _FOOTER_LEN, "no closing MCAP magic after the footer")
+                    read_summary(path)  # the summary section's CRC and indexes
+                if not in_summary:
+                    result.data_end = pos + len(raw)
+        except Damage as d:
+            result.damage = result.damage or d
+            result.stopped = d
+    return result
+
+
+def _open_chunk(path: Path, pos: int, chunk: Chunk) -> list[Any]:
+    """The records inside ``chunk`` (at ``pos``), its CRC checked; Damage otherwise."""
+    try:
+        return breakup_chunk(chunk, validate_crc=True)
+    except CRCValidationError as e:
+        raise Damage(path, pos, f"chunk CRC mismatch (stored {e.expected:#010x}, computed {e.actual:#010x})") \
+            from None
+    except Exception as e:  # noqa: BLE001 - the records inside are malformed
+        raise Damage(path, pos, f"malformed records inside the chunk ({type(e).__name__}: {e})") from None
+
+
+def _take(result: Scan, rec: Any, on_message: OnMessage | None, path: Path, pos: int) -> None:
+    if isinstance(rec, Schema):
+        result.schemas.setdefault(rec.id, rec)
+    elif isinstance(rec, Channel):
+        result.channels.setdefault(rec.id, rec)
+    elif isinstance(rec, Message):
+        channel = result.channels.get(rec.channel_id)
+        if channel is None:
+            raise Damage(path, pos, f"message on channel {rec.channel_id}, which no channel record defines")
+        result.counts[rec.channel_id] = result.counts.get(rec.channel_id, 0) + 1
+        result.first_ns = rec.log_time if result.first_ns is None else min(result.first_ns, rec.log_time)
+        result.last_ns = rec.log_time if result.last_ns is None else max(result.last_ns, rec.log_time)
+        if on_message is not None:
+            on_message(result.schemas.get(channel.schema_id), channel, rec)
+
+
+def damage_behind(files: Sequence[Path], exc: BaseException) -> BagError:
+    """The error to raise for ``exc``, which reading the MCAP ``files`` raised (rosbags' "Chunk checksum
+    mismatch", a struct error, a MemoryError of a corrupted length ...): the first :class:`Damage` that
+    :func:`scan` finds in them, naming the file and offset; else a BagError with the text of ``exc``."""
+    for file in files:
+        try:
+            found = scan(file).damage
+        except BagError as e:  # empty, not MCAP, unreadable
+            return e
+        if found is not None:
+            return found
+    where = files[0] if len(files) == 1 else ", ".join(str(f) for f in files)
+    return BagError(f"{where}: cannot read messages: {type(exc).__name__}: {exc}")
