@@ -7,12 +7,17 @@
     stmot replay BAG --topics /camera/image_raw --remap /camera/image_raw:=/image --clock 100 --loop
 
 This module is a thin layer over :func:`stmot_ros.replay.player.play`. ``add_parser(subparsers)`` adds the
-``replay`` sub-command to ``stmot``; ``run(args)`` runs it and returns the exit code (0 done, 130 after SIGINT,
-143 after SIGTERM; a :class:`ReplayError` propagates, which ``stmot`` reports with exit code 2; :func:`main`
-does the same on its own: ``python -m stmot_ros.replay.cli BAG ...``).
+``replay`` sub-command to ``stmot``; ``run(args)`` runs it and returns the exit code (0 done or stopped by the
+user; a :class:`ReplayError` propagates, which ``stmot`` reports with exit code 2: a bad bag or option, a
+timeout, the node gone; :func:`main` does the same on its own: ``python -m stmot_ros.replay.cli BAG ...``).
 
-Signals: the first SIGINT or SIGTERM stops the playback; a recording is closed into a valid bag and the summary
-is printed. A second SIGINT raises ``KeyboardInterrupt`` (the recording is still closed on the way out).
+Signals: SIGINT and SIGTERM are the user's choice to stop, so they end the command with exit code 0 and one line
+``stmot replay: interrupted by SIGINT after K of N frames`` (and where the recording is) on stderr. The first
+one stops the playback where it is (start-up, waiting for the node, playing, recording): a recording is closed
+into a valid bag marked incomplete (``stmot.complete: "false"``, reason ``interrupted``) and the summary is
+printed. A second one (of either) raises ``KeyboardInterrupt`` at once, which ends the command the same way
+without the summary; from the start of :func:`run` to its end, SIGTERM does what SIGINT does
+(:func:`stmot_ros.runtime.sigterm_raises_interrupt`) outside the playback too.
 Before ROS starts, ``FASTRTPS_DEFAULT_PROFILES_FILE`` is pointed at ``config/fastdds_shm.xml`` unless a
 profile file is already set (``--no-shm-profile`` leaves it unset), and ``--prefault-mb`` of heap memory is
 written once (see :func:`stmot_ros.runtime.prefault_heap`).
@@ -29,9 +34,11 @@ from typing import Any, Sequence
 
 from stmot_ros.errors import StmotError
 from stmot_ros.replay.errors import ReplayError
-from stmot_ros.runtime import PREFAULT_DEFAULT_MB, PREFAULT_MAX_BYTES, prefault_heap, reuse_large_buffers
+from stmot_ros.replay.notices import say
+from stmot_ros.runtime import PREFAULT_DEFAULT_MB, PREFAULT_MAX_BYTES, prefault_heap, reuse_large_buffers, \
+    sigterm_raises_interrupt
 
-EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -46,7 +53,9 @@ def configure_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="start this many seconds after the bag's first message")
     g.add_argument("--skip-unknown-types", action="store_true",
                    help="leave out (with a warning) topics whose message type is not installed, instead of failing")
-    g.add_argument("--loop", action="store_true", help="play again from the start until stopped")
+    g.add_argument("--loop", action="store_true",
+                   help="play again from the start until stopped (the same stamps each pass, as ros2 bag play "
+                        "--loop: the node resets its tracker at each new pass)")
     g.add_argument("--max-loops", type=int, default=None, metavar="N", help="with --loop: stop after N passes")
     g = p.add_argument_group("timing")
     g.add_argument("--rate", type=float, default=1.0,
@@ -137,28 +146,47 @@ def options_from_args(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``stmot replay`` with parsed arguments; returns the exit code (see the module doc)."""
-    from stmot_ros.replay.player import play
+    in_main = threading.current_thread() is threading.main_thread()
+    if not in_main:  # signal handlers can only be set from the main thread
+        return _run(args, in_main)
+    try:
+        with sigterm_raises_interrupt():
+            return _run(args, in_main)
+    except KeyboardInterrupt:
+        say("interrupted: stopped at once (a recording, if one was open, is closed and marked incomplete)")
+        return 0
 
-    # bad options fail here, a bad bag in play(), both before ROS starts; play() then points
-    # FASTRTPS_DEFAULT_PROFILES_FILE at the SHM profile (unless set, or --no-shm-profile) right before rclpy.init
-    options = options_from_args(args)
-    if not 0 <= args.prefault_mb <= PREFAULT_MAX_BYTES >> 20:
-        raise ReplayError(f"--prefault-mb {args.prefault_mb}: expected 0 to {PREFAULT_MAX_BYTES >> 20}")
-    if args.prefault_mb and reuse_large_buffers():  # a process-wide setting: here, not in the library's play()
-        prefault_heap(args.prefault_mb << 20)
+
+def _run(args: argparse.Namespace, in_main: bool) -> int:
     stop = threading.Event()
     received: list[int] = []
 
     def on_signal(signum: int, _frame: Any) -> None:
-        if stop.is_set() and signum == signal.SIGINT:
+        if stop.is_set():  # a second signal: the waits did not end soon enough for the user
             raise KeyboardInterrupt
         received.append(signum)
         stop.set()
 
-    in_main = threading.current_thread() is threading.main_thread()
-    previous = {s: signal.signal(s, on_signal) for s in EXIT_SIGNAL} if in_main else {}
+    # a stop event rather than an exception: every wait of the player ends on it, and the recording is closed
+    # with the node still alive; an exception raised in the middle of an rclpy call could leave it half-done.
+    # Set first: a signal during the imports and the prefault below then stops the playback at its first wait
+    previous = {s: signal.signal(s, on_signal) for s in STOP_SIGNALS} if in_main else {}
     try:
+        from stmot_ros.replay.player import play
+
+        # bad options fail here, a bad bag in play(), both before ROS starts; play() then points
+        # FASTRTPS_DEFAULT_PROFILES_FILE at the SHM profile (unless set, or --no-shm-profile) before rclpy.init
+        options = options_from_args(args)
+        if not 0 <= args.prefault_mb <= PREFAULT_MAX_BYTES >> 20:
+            raise ReplayError(f"--prefault-mb {args.prefault_mb}: expected 0 to {PREFAULT_MAX_BYTES >> 20}")
+        if args.prefault_mb and reuse_large_buffers():  # a process-wide setting: here, not in the library's play()
+            prefault_heap(args.prefault_mb << 20)
         report = play(args.bag, options, stop=stop)
+    except ReplayError as exc:
+        if not received:
+            raise
+        say(f"interrupted by {signal.Signals(received[0]).name}: {exc}")  # the user's stop ended a wait in error
+        return 0
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
@@ -167,9 +195,11 @@ def run(args: argparse.Namespace) -> int:
     if args.summary_json is not None:
         args.summary_json.parent.mkdir(parents=True, exist_ok=True)
         args.summary_json.write_text(json.dumps(report.to_json(), indent=2) + "\n", encoding="utf-8")
-    if received:
-        print(f"stmot replay: stopped by {signal.Signals(received[0]).name}", file=sys.stderr, flush=True)
-        return EXIT_SIGNAL[received[0]]
+    if received or report.interrupted:
+        how = f" by {signal.Signals(received[0]).name}" if received else ""
+        kept = (f"; the recording {report.record_path} is kept, marked incomplete"
+                if report.record_path is not None else "; nothing was recorded" if options.record else "")
+        say(f"interrupted{how} after {report.progress_text()}{kept}")
     return 0
 
 
@@ -182,9 +212,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except StmotError as exc:
         print(f"stmot replay: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # before run() set its handlers: the user stopped it
         print("stmot replay: interrupted", file=sys.stderr)
-        return 130
+        return 0
 
 
 if __name__ == "__main__":

@@ -39,7 +39,8 @@ def discover_output(node: Any, output: str, typed: bool, played: Sequence[str], 
                     stop: StopEvent) -> list[Any]:
     """The publishers (``TopicEndpointInfo``) of the lockstep output ``output``, once the graph knows their
     nodes, waiting up to ``timeout`` s. With ``typed`` (the output's type given), none is no error: a publisher
-    that comes later is matched by the subscription. Without, none is the error "no node runs"."""
+    that comes later is matched by the subscription. Without, none is the error "no node runs". Raises
+    :class:`Stopped` when ``stop`` is set meanwhile."""
     domain = node.context.get_domain_id()
     deadline = time.monotonic() + timeout
     notice = WaitNotice(f"a node publishing {output} (is stmot node running on ROS_DOMAIN_ID {domain}?)")
@@ -48,15 +49,34 @@ def discover_output(node: Any, output: str, typed: bool, played: Sequence[str], 
         notice.tick()
         time.sleep(POLL)
         infos = node.get_publishers_info_by_topic(output)
+    if stop.is_set():
+        raise Stopped
     if infos or typed:
         return infos
-    if stop.is_set():
-        raise ReplayError("lockstep: stopped while waiting for a node publishing " + output)
     idle = [t for t in played if t not in subscribed(node, played)]
     why = (f"nothing subscribes to {', '.join(idle)}" if len(idle) == len(played) else
            f"{', '.join(t for t in played if t not in idle)} have subscribers")
     raise ReplayError(f"lockstep: no node runs: within {timeout:.1f} s {why}, and nothing publishes the output "
                       f"topic {output} (start stmot node on ROS_DOMAIN_ID {domain} first)")
+
+
+def discover_publishers(node: Any, topics: Sequence[str], timeout: float, stop: StopEvent) -> None:
+    """Wait until each of ``topics`` (to be recorded) has a publisher whose node the graph knows, at most
+    ``timeout`` s (then an error naming the topics without one); :class:`Stopped` when ``stop`` is set
+    meanwhile. The recorder then finds them at once instead of waiting on its own, deaf to a stop."""
+    domain = node.context.get_domain_id()
+    deadline = time.monotonic() + timeout
+    notice = WaitNotice(lambda: f"a publisher of {', '.join(missing)} to record (on ROS_DOMAIN_ID {domain})")
+    while missing := [t for t in topics if not _named(node.get_publishers_info_by_topic(t))]:
+        if stop.is_set():
+            raise Stopped
+        if time.monotonic() >= deadline:
+            if all(node.get_publishers_info_by_topic(t) for t in missing):
+                return  # publishers whose node names the graph has not learnt: the recorder can still use them
+            raise ReplayError(f"record: no publisher of {', '.join(missing)} appeared within {timeout:.1f} s, so "
+                              f"the type is unknown (is the node running on ROS_DOMAIN_ID {domain}?)")
+        notice.tick()
+        time.sleep(POLL)
 
 
 def producer_of(infos: Sequence[Any]) -> GraphNode | None:
@@ -100,9 +120,11 @@ def lockstep_ahead(node: Any, producer: GraphNode | None, timeout: float) -> int
 def wait_matched(subscription: Any, output: str, count: int, deadline: float, timeout: float,
                  stop: StopEvent) -> None:
     """Wait until ``subscription`` (to ``output``) matched ``count`` publishers; an error naming ``timeout`` at
-    the monotonic time ``deadline``, or when stopped meanwhile."""
+    the monotonic time ``deadline``; :class:`Stopped` when stopped meanwhile."""
     while subscription.get_publisher_count() < count:
-        if time.monotonic() >= deadline or stop.is_set():
+        if stop.is_set():
+            raise Stopped
+        if time.monotonic() >= deadline:
             raise ReplayError(f"lockstep: the subscription to {output} did not match its {count} publisher(s) "
                               f"within {timeout:.1f} s")
         time.sleep(POLL)

@@ -59,9 +59,26 @@ frame bookkeeping in :mod:`stmot_ros.replay.lockstep`; :class:`PlayOptions` and 
 **Recording.** With ``record``, a :class:`~stmot_ros.replay.recorder.Recorder` on the same node records
 ``record_topics`` (default: the lockstep output, ``/tracks``) from before the first message until
 ``record_idle`` s after the last one (or the end of the lockstep), and always closes the bag, also when the
-playback is stopped (``stop`` event, SIGINT in the CLI) or fails. The recording's ``custom_data`` carries the
-played bag's frame clock and sequence (``stmot.frame_rate``, ``stmot.start_time_ns``, ``stmot.sequence``,
-``stmot.source_bag``), so that ``stmot export`` of it needs no options.
+playback is stopped (``stop`` event, SIGINT in the CLI) or fails. The player first waits (stop-aware, at most
+``wait_timeout``) for a publisher of each recorded topic; a stop before one appeared records nothing. The
+recording's ``custom_data`` carries the played bag's frame clock and sequence (``stmot.frame_rate``,
+``stmot.start_time_ns``, ``stmot.sequence``, ``stmot.source_bag``), so that ``stmot export`` of it needs no
+options, and whether the playback finished: a playback that did not (stopped, an error, the producer gone, the
+lockstep outputs not all recorded) marks it incomplete (``Recorder.mark_incomplete``: ``stmot.complete:
+"false"``, the reason, the frames expected and played), which ``stmot export`` and ``stmot eval`` refuse
+unless told otherwise.
+
+**Frames.** The report counts frames of the *frame topic*: the lockstep topic, or without lockstep the topic
+lockstep would choose (``/camera/image_raw[/compressed]``), when the bag has it. Played frames are those whose
+output arrived (lockstep) or that were published; ``frames_expected`` is the frames of the passes begun.
+
+**Producers gone.** The nodes the playback depends on, the publisher of the lockstep output and those of the
+recorded topics, are watched while the player waits for an output or an acknowledgement and between messages
+(:class:`~stmot_ros.replay.graph.ProducerWatch`, every 0.25 s): a node that left the graph, or one that sent
+no output for a second and then did not answer a parameter request within two (a killed process stays in the
+graph until its DDS lease expires), ends the playback with the error "the publisher of /tracks (node
+/stmot_node) is gone after frame K of N (why)". Without lockstep, the recording's producers get one last such
+look after the recorded topics went quiet.
 """
 from __future__ import annotations
 
@@ -79,10 +96,10 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from msg_adapters.common import NS_PER_S
 from stmot_ros.replay.bag import PlayedTopic, open_reader, played_topics, recording_metadata
 from stmot_ros.replay.errors import ReplayError, Stopped
-from stmot_ros.replay.graph import GraphNode
+from stmot_ros.replay.graph import GraphNode, ProducerWatch, publishers_of
 from stmot_ros.replay.lockstep import OUTPUT_DEPTH, FrameBook, OutputWaiter, frame_index, lockstep_topic
-from stmot_ros.replay.matching import (SubscriberWait, check_one_producer, discover_output, lockstep_ahead,
-                                       producer_of, wait_matched)
+from stmot_ros.replay.matching import (SubscriberWait, check_one_producer, discover_output, discover_publishers,
+                                       lockstep_ahead, producer_of, wait_matched)
 from stmot_ros.replay.msgtypes import Stamp, has_header, header_stamp, message_class
 from stmot_ros.replay.notices import say
 from stmot_ros.replay.options import PlayOptions
@@ -97,6 +114,7 @@ __all__ = ["PlayOptions", "PlayReport", "play"]
 OUTPUT_POLL = 0.1  # seconds: longest single wait for a lockstep output, so that a stop is noticed
 SLOW_ACK = 1.0  # seconds: an acknowledgement wait longer than this is reported once
 ACK_POLL = 0.1  # seconds: longest single wait for acknowledgements, so that a stop is noticed
+IDLE_POLL = 0.25  # seconds: the recorder's quiet-time wait runs in slices this long, watching the producers
 
 
 @dataclass
@@ -130,8 +148,9 @@ class _Player:
             for name, why in self.skipped.items():
                 say(f"warning: skipping topic {name}: {why}")
             self.start_ns = self._start_ns()
-            self.total = self._count_in_range()
             self.book = self._frame_book() if options.lockstep else None
+            self.frame_topic = self.book.topic if self.book is not None else self._frame_topic()
+            self.total, self.frames_per_pass = self._count_in_range()
             if options.record is not None:
                 check_target(Path(options.record), options.overwrite)
         except BaseException:
@@ -148,8 +167,12 @@ class _Player:
         self.ahead = options.lockstep_ahead     # lockstep; None until read from the output node
         self.producer: GraphNode | None = None  # lockstep: the node publishing the output
         self.recorder: Recorder | None = None
+        self.watches: list[ProducerWatch] = []  # the nodes whose output the playback depends on
+        self.pass_frames = 0                    # frames played in the current pass
+        self.in_pass = False                    # a pass begun and not yet ended
         self.progress: Progress | None = None
         self.warned_slow_ack = False
+        self.unrecorded: str | None = None      # lockstep outputs that the recording lacks, said as a reason
         self.span = _Span()
         self.t0: float | None = None            # monotonic s: when the first pass began
         self.report = PlayReport(self.bag, {t.out: 0 for t in self.topics}, {t.out: t.msgtype for t in self.topics},
@@ -164,10 +187,28 @@ class _Player:
                               f"(duration {meta.duration / NS_PER_S:.3f} s)")
         return start
 
-    def _count_in_range(self) -> int:
+    def _count_in_range(self) -> tuple[int, int | None]:
+        """(messages, frames) from the start offset on; frames: messages of the frame topic (None: it has none)."""
+        frame = self.frame_topic
+        if self.book is not None:
+            frames: int | None = len(self.book.frames)
+        else:
+            frames = frame.count if frame is not None else None
         if self.opt.start_offset == 0:
-            return sum(t.count for t in self.topics)
-        return sum(1 for _ in self.reader.messages(connections=self._connections(), start=self.start_ns))
+            return sum(t.count for t in self.topics), frames
+        ids = {c.id for c in frame.connections} if frame is not None and self.book is None else set()
+        total = in_frame = 0
+        for conn, _, _ in self.reader.messages(connections=self._connections(), start=self.start_ns):
+            total += 1
+            in_frame += conn.id in ids
+        return total, (in_frame if ids else frames)
+
+    def _frame_topic(self) -> PlayedTopic | None:
+        """Without lockstep: the topic whose messages count as frames (as lockstep would choose it), if any."""
+        try:
+            return lockstep_topic(self.topics, self.opt.lockstep_topic, self.bag)
+        except ReplayError:
+            return None
 
     def _connections(self) -> list[Any]:
         return [c for t in self.topics for c in t.connections]
@@ -220,15 +261,26 @@ class _Player:
         self.waiter.open(node, cls, qos)
         wait_matched(self.waiter.subscription, output, len(infos), started + opt.wait_timeout, opt.wait_timeout,
                      self.stop)
+        if self.producer is not None:
+            self.watches.append(ProducerWatch(node, output, self.producer))
 
     def _open_recorder(self) -> None:
-        opt = self.opt
+        """Wait (stop-aware) for the publishers of the recorded topics, open the recording, and watch them."""
+        opt, node = self.opt, self.session.node
         if opt.record is None:
             return
-        self.recorder = Recorder(opt.record, opt.record_topics, self.session.node, overwrite=opt.overwrite,
+        discover_publishers(node, opt.record_topics, opt.wait_timeout, self.stop)
+        self.recorder = Recorder(opt.record, opt.record_topics, node, overwrite=opt.overwrite,
                                  log_time=opt.record_log_time, depth=opt.record_depth,
                                  discovery_timeout=opt.wait_timeout, custom_data=recording_metadata(self.bag))
         self.recorder.open()
+        own = {GraphNode(n.get_namespace(), n.get_name()) for n in (node, self.waiter.node if self.waiter else None)
+               if n is not None}
+        watched = {(w.topic, w.producer) for w in self.watches}
+        for topic in opt.record_topics:
+            for producer in dict.fromkeys(publishers_of(node, topic)):
+                if producer not in own and producer.known and (topic, producer) not in watched:
+                    self.watches.append(ProducerWatch(node, topic, producer))
 
     def _wait_for_subscribers(self) -> None:
         """Until the subscriptions that matter are matched (:class:`~stmot_ros.replay.matching.SubscriberWait`):
@@ -255,6 +307,8 @@ class _Player:
 
     def _one_pass(self) -> None:
         self.span = _Span()
+        self.pass_frames = 0
+        self.in_pass = True
         self.pacer.start_pass()
         if self.progress is not None:
             self.progress.restart()
@@ -262,6 +316,7 @@ class _Player:
             for conn, t_ns, raw in self.reader.messages(connections=self._connections(), start=self.start_ns):
                 self._play_message(self.by_conn[conn.id], t_ns, raw if isinstance(raw, bytes) else bytes(raw))
             self._end_pass()
+            self.in_pass = False
         finally:
             self.report.bag_s += self.span.seconds
 
@@ -275,6 +330,8 @@ class _Player:
         self.pacer.before_publish(t_ns)
         self._publish(topic, t_ns, raw, frame)
         self._show_progress(t_ns)
+        if self.watches:
+            self._check_producers()
 
     def _gate(self, topic: PlayedTopic, raw: bytes, t_ns: int) -> Stamp | None:
         """Lockstep: the stamp of the frame ``raw`` belongs to (None: no frame's), after waiting, when it starts
@@ -308,10 +365,12 @@ class _Player:
                         f"{len(book.frames)} ({book.topic.name} and the messages sharing its stamp) was "
                         f"published (bag {self.bag})")
                 waiter.wait(min(OUTPUT_POLL, remaining))
+                self._check_producers()
             check_one_producer(self.session.node, book.output, waiter.publisher_count())
             self.session.check()
             book.confirm(stamp)
             self.report.frames += 1
+            self._frame_played()
 
     def _publish(self, topic: PlayedTopic, t_ns: int, raw: bytes, frame: Stamp | None) -> None:
         if frame is not None and self.report.loops == 0:  # first pass: loops repeat the stamps
@@ -319,6 +378,8 @@ class _Player:
         self.pubs[topic.out].publish(raw)
         self.report.published[topic.out] += 1
         self.span.last_ns = t_ns
+        if self.book is None and topic is self.frame_topic:  # lockstep counts a frame when its output arrives
+            self._frame_played()
         if self.opt.lossless and frame is None:  # a frame's messages are confirmed by its output instead
             self.inflight[topic.out] += 1
             if self.inflight[topic.out] >= self.opt.window:
@@ -330,6 +391,32 @@ class _Player:
             now = time.monotonic()
             played_s = self.report.bag_s + (t_ns - self.span.first_ns) / NS_PER_S
             self.progress.update(now, played_s, now - self.t0)
+
+    def _frame_played(self) -> None:
+        self.pass_frames += 1
+        self.report.frames_played += 1
+
+    def _outputs_seen(self) -> int:
+        """Outputs received so far (lockstep and recording): a count that grows while the producers live."""
+        return (self.book.received if self.book is not None else 0) + \
+            (sum(self.recorder.counts.values()) if self.recorder is not None else 0)
+
+    def _check_producers(self) -> None:
+        """ReplayError naming the producer when a watched one is gone (:class:`~stmot_ros.replay.graph.
+        ProducerWatch`; each looks at most every WATCH_PERIOD_S), and an error of the recording (a full disk)."""
+        if self.recorder is not None:
+            self.recorder.check()
+        for watch in self.watches:
+            if (why := watch.poll(self._outputs_seen)) is not None:
+                raise ReplayError(self._gone(watch, why))
+
+    def _gone(self, watch: ProducerWatch, why: str) -> str:
+        n = self.frames_per_pass
+        where = (f"frame {self.pass_frames} of {n}" if n is not None else
+                 f"{sum(self.report.published.values())} messages")
+        if self.opt.loop:
+            where += f" of pass {self.report.loops + 1}"
+        return f"the publisher of {watch.topic} (node {watch.producer.fqn}) is gone after {where} ({why})"
 
     def _end_pass(self) -> None:
         """Everything delivered, the last frames confirmed."""
@@ -362,6 +449,7 @@ class _Player:
             if now >= deadline:
                 raise ReplayError(f"topic {out}: messages not acknowledged by its {pub.get_subscription_count()} "
                                   f"subscriber(s) within {self.opt.ack_timeout:.1f} s (bag {self.bag})")
+            self._check_producers()
             if now - start > SLOW_ACK and not self.warned_slow_ack:
                 self.warned_slow_ack = True
                 say(f"warning: acknowledgements on {out} take over {SLOW_ACK} s: a subscriber is slow, or the "
@@ -372,23 +460,32 @@ class _Player:
 
     # -- the run -----------------------------------------------------------------------------------------
     def run(self) -> PlayReport:
+        failure: BaseException | None = None
         try:
             with self.session:
                 try:
                     self._run()
+                except BaseException as exc:
+                    failure = exc
+                    raise
                 finally:  # while the node still exists
-                    self._finish()
+                    self._finish(failure)
         except KeyboardInterrupt:
             self.report.interrupted = True
+            raise
+        except ReplayError as exc:
+            if failure is exc and self.report.record_path is not None:  # the error line says what is left
+                raise ReplayError(f"{exc}; the recording {self.report.record_path} is kept, marked incomplete "
+                                  f"({self.report.progress_text()})") from exc
             raise
         finally:
             self.reader.close()
         return self.report
 
     def _run(self) -> None:
-        self._create_endpoints()
-        self._open_recorder()
         try:
+            self._create_endpoints()
+            self._open_recorder()
             self._wait_for_subscribers()
             if self.opt.progress:
                 self.progress = Progress(None if self.opt.loop else self.total, self.bag.name)
@@ -401,11 +498,30 @@ class _Player:
             self.report.wall_s = time.monotonic() - self.t0
         if not self.report.interrupted:
             self._drain()
-            if self.recorder is not None and self.book is not None:  # the outputs seen here, recorded there too
-                self.recorder.wait_count(self.book.output, self.book.received, timeout=10.0, stop=self.stop)
-            if self.recorder is not None:
-                idle = self.opt.record_idle
-                self.recorder.wait_idle(idle, timeout=max(idle * 10, 10.0), stop=self.stop)
+            self._wait_recorded()
+
+    def _wait_recorded(self) -> None:
+        """After the playback: until the recording holds every output lockstep saw and the recorded topics are
+        quiet for ``record_idle`` s, watching the producers meanwhile; then one last look at them. A producer
+        gone is an error; outputs not recorded mark the recording incomplete."""
+        rec, opt = self.recorder, self.opt
+        if rec is None:
+            return
+        if self.book is not None and not rec.wait_count(self.book.output, self.book.received, timeout=10.0,
+                                                        stop=self.stop):
+            if not self.stop.is_set():
+                got = rec.counts.get(self.book.output, 0)
+                self.unrecorded = (f"the recording holds {got} of the {self.book.received} outputs on "
+                                   f"{self.book.output} that the lockstep received")
+                say(f"warning: {self.unrecorded}")
+        deadline = time.monotonic() + max(opt.record_idle * 10, 10.0)
+        while rec.idle_for() < opt.record_idle and time.monotonic() < deadline and not self.stop.is_set():
+            rec.wait_idle(opt.record_idle, timeout=IDLE_POLL, stop=self.stop)
+            self._check_producers()
+        if self.book is None:  # lockstep confirmed every frame's output already
+            for watch in self.watches:
+                if (why := watch.confirm(stop=self.stop)) is not None:
+                    raise ReplayError(self._gone(watch, why))
 
     def _drain(self) -> None:
         """Let reliable messages reach their subscribers before the publishers go away."""
@@ -416,16 +532,26 @@ class _Player:
             while not pub.wait_for_all_acked(Duration(seconds=ACK_POLL)):
                 if self.stop.is_set() or time.monotonic() >= deadline:
                     break
+                self._check_producers()  # a killed subscriber acknowledges nothing: say so, not wait it out
 
-    def _finish(self) -> None:
-        """Close the progress bar and the recording, and remove the player's endpoints (also after errors)."""
+    def _finish(self, failure: BaseException | None) -> None:
+        """Close the progress bar and the recording (marked incomplete, with why, when the playback did not
+        finish), and remove the player's endpoints (also after errors)."""
         if self.t0 is not None and not self.report.wall_s:
             self.report.wall_s = time.monotonic() - self.t0
         if self.progress is not None:
             self.progress.close()
+        report = self.report
+        report.interrupted = report.interrupted or self.stop.is_set() or isinstance(failure, KeyboardInterrupt)
+        report.incomplete_reason = self._incomplete_reason(failure)
+        if self.frames_per_pass is not None:  # the passes begun: those played, and one cut short (or none yet)
+            report.frames_expected = self.frames_per_pass * max(1, report.loops + self.in_pass)
         try:
             if self.recorder is not None:
-                self.recorder.interrupted = self.report.interrupted or self.stop.is_set()
+                self.recorder.interrupted = report.interrupted
+                if report.incomplete_reason is not None:
+                    self.recorder.mark_incomplete(report.incomplete_reason, frames_expected=report.frames_expected,
+                                                  frames_played=report.frames_played)
                 rec = self.recorder.close()
                 if rec is not None:
                     self.report.recorded = dict(rec.counts)
@@ -434,6 +560,14 @@ class _Player:
                         self.report.types.setdefault(topic, msgtype)
         finally:
             self._destroy_endpoints()
+
+    def _incomplete_reason(self, failure: BaseException | None) -> str | None:
+        """Why the playback did not finish (None: it did): interrupted, the error, outputs not recorded."""
+        if self.report.interrupted:
+            return "interrupted"
+        if failure is not None:
+            return str(failure) or type(failure).__name__
+        return self.unrecorded
 
     def _destroy_endpoints(self) -> None:
         """Remove what the player created on the node (it may be the caller's, which lives on)."""
@@ -444,6 +578,9 @@ class _Player:
             if pub is not None:
                 node.destroy_publisher(pub)
         self.pubs, self.clock_pub = {}, None
+        for watch in self.watches:
+            watch.close()
+        self.watches = []
         if self.waiter is not None:
             self.waiter.close()
 

@@ -30,6 +30,22 @@ class PlayReport:
     # lockstep: header stamp (sec, nanosec) of each frame -> system time (ns) its first message was published,
     # the clock of a recording's receive log times (so that latency = log time - this)
     frame_sent_ns: dict[tuple[int, int], int] = field(default_factory=dict)
+    # frames of the frame topic (the lockstep topic, else /camera/image_raw[/compressed] when the bag has it) in
+    # the passes begun (None: the bag has none), and those played (lockstep: outputs received; else published)
+    frames_expected: int | None = None
+    frames_played: int = 0
+    incomplete_reason: str | None = None  # why the playback did not finish (None: it did)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every pass played to its end (and, with lockstep, every frame's output arrived)."""
+        return self.incomplete_reason is None
+
+    def progress_text(self) -> str:
+        """How far the playback got: ``12 of 30 frames``, or ``57 messages`` when the bag has no frame topic."""
+        expected = self.frames_expected
+        return f"{self.frames_played} of {expected} frames" if expected is not None else \
+            f"{sum(self.published.values())} messages"
 
     @property
     def rtf(self) -> float:
@@ -49,7 +65,8 @@ class PlayReport:
                      + (f", {self.clock_published} /clock messages" if self.clock_published else ""))
         lines += [f"skipped {t}: {why}" for t, why in self.skipped.items()]
         if self.record_path is not None:
-            lines.append(f"recorded {sum(self.recorded.values())} messages into {self.record_path}")
+            lines.append(f"recorded {sum(self.recorded.values())} messages into {self.record_path}"
+                         + ("" if self.complete else f", marked incomplete ({self.incomplete_reason})"))
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
@@ -57,7 +74,8 @@ class PlayReport:
                 "recorded": dict(self.recorded), "record_path": str(self.record_path) if self.record_path else None,
                 "wall_s": self.wall_s, "bag_s": self.bag_s, "rtf": self.rtf, "loops": self.loops,
                 "frames": self.frames, "clock_published": self.clock_published, "interrupted": self.interrupted,
-                "skipped": dict(self.skipped)}
+                "skipped": dict(self.skipped), "complete": self.complete, "incomplete_reason": self.incomplete_reason,
+                "frames_expected": self.frames_expected, "frames_played": self.frames_played}
 
 
 class Progress:

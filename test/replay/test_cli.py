@@ -100,3 +100,38 @@ def test_subcommand_wiring(bag30: BagInfo, tmp_path: Path) -> None:
     args = parser.parse_args(["replay", str(tmp_path / "missing")])
     with pytest.raises(ReplayError, match="not found"):  # stmot's main turns it into exit code 2
         run(args)
+
+
+def _parsed(bag: Path, *extra: str) -> argparse.Namespace:
+    return configure_parser(argparse.ArgumentParser()).parse_args([str(bag), "--prefault-mb", "0", "-q", *extra])
+
+
+def test_a_signal_is_a_clean_stop_with_exit_0(bag30: BagInfo, monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """SIGTERM (or SIGINT) during the playback sets the stop event, and the command ends with exit code 0 and one
+    line saying how far it got; a second signal stops at once (KeyboardInterrupt), also exit code 0."""
+    import os
+    import signal
+
+    from stmot_ros.replay.report import PlayReport
+
+    def fake_play(bag: Path, options: PlayOptions, *, stop: object) -> PlayReport:
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler runs before the next line
+        assert stop.is_set()  # type: ignore[attr-defined]
+        return PlayReport(bag, {}, {}, interrupted=True, frames_expected=30, frames_played=3,
+                          incomplete_reason="interrupted")
+
+    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    monkeypatch.setattr("stmot_ros.replay.player.play", fake_play)
+    assert run(_parsed(bag30.path)) == 0
+    assert "stmot replay: interrupted by SIGTERM after 3 of 30 frames" in capsys.readouterr().err
+
+    def twice(bag: Path, options: PlayOptions, *, stop: object) -> PlayReport:
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGTERM)  # the second: raises KeyboardInterrupt here
+        raise AssertionError("not reached")
+
+    monkeypatch.setattr("stmot_ros.replay.player.play", twice)
+    assert run(_parsed(bag30.path)) == 0
+    assert "stmot replay: interrupted: stopped at once" in capsys.readouterr().err
+    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before  # handlers restored

@@ -11,8 +11,8 @@ import pytest
 from stmot_ros.replay import ReplayError
 from stmot_ros.replay.errors import Stopped
 from stmot_ros.replay.graph import GraphNode, publishers_of
-from stmot_ros.replay.matching import SubscriberWait, check_one_producer, discover_output, lockstep_ahead, \
-    producer_of, wait_matched
+from stmot_ros.replay.matching import SubscriberWait, check_one_producer, discover_output, discover_publishers, \
+    lockstep_ahead, producer_of, wait_matched
 from test.replay.helpers import BAG, CONSUMER, Graph, until
 
 
@@ -82,9 +82,11 @@ def test_discover_output(graph: Graph) -> None:
         discover_output(p, "/out", False, ["/a", "/b"], 0.3, stop)
     assert str(info.value) == ("lockstep: no node runs: within 0.3 s nothing subscribes to /a, /b, and nothing "
                                f"publishes the output topic /out (start stmot node on ROS_DOMAIN_ID {domain} first)")
-    stop.set()
-    with pytest.raises(ReplayError, match="lockstep: stopped while waiting for a node publishing /out"):
+    stop.set()  # a stop (SIGINT while waiting for the node) is no error: the playback ends as interrupted
+    with pytest.raises(Stopped):
         discover_output(p, "/out", False, ["/a", "/b"], 15.0, stop)
+    with pytest.raises(Stopped):
+        discover_output(p, "/out", True, ["/a", "/b"], 15.0, stop)
     graph.consumer()
     with pytest.raises(ReplayError, match="within 0.3 s /a have subscribers, and nothing publishes the output "
                                           "topic /nope"):
@@ -121,7 +123,26 @@ def test_wait_matched(graph: Graph) -> None:
                                           r"0.2 s"):
         wait_matched(sub, "/lonely", 1, time.monotonic() + 0.2, 0.2, threading.Event())
     wait_matched(sub, "/lonely", 0, time.monotonic(), 0.2, threading.Event())  # nothing to match
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(Stopped):
+        wait_matched(sub, "/lonely", 1, time.monotonic() + 15, 15, stop)
     n = graph.node("publisher")
     n.create_publisher(graph.cls, "/lonely", graph.qos)
     wait_matched(sub, "/lonely", 1, time.monotonic() + 15, 15, threading.Event())
     assert sub.get_publisher_count() == 1
+
+
+def test_discover_publishers(graph: Graph) -> None:
+    """The player's wait for the publishers of the recorded topics: bounded, naming the topics, and a stop ends it
+    (the recorder's own wait would not notice one)."""
+    p = graph.player
+    with pytest.raises(ReplayError, match=r"record: no publisher of /out appeared within 0.3 s, so the type is "
+                                          r"unknown \(is the node running on ROS_DOMAIN_ID"):
+        discover_publishers(p, ["/a", "/out"], 0.3, threading.Event())
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(Stopped):
+        discover_publishers(p, ["/out"], 15.0, stop)
+    graph.consumer()
+    discover_publishers(p, ["/a", "/out"], 15.0, threading.Event())  # the player publishes /a itself

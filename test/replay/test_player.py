@@ -18,6 +18,22 @@ from test.replay.helpers import counter_args, node, replay
 from test.ros_env import DomainClaim, rclpy_context, ros_domain  # noqa: F401
 
 IMG_T, DET_T = "sensor_msgs/msg/Image", "vision_msgs/msg/Detection2DArray"
+GONE = "stmot replay: error: the publisher of /tracks (node /replay_test_echo) is gone after frame "
+
+
+def recording(path: Path) -> dict[str, str]:
+    """The custom_data of a recorded bag (read from the bag, which must be readable)."""
+    from stmot_ros.bags.info import bag_info
+
+    return bag_info(path).custom_data
+
+
+def wait_stderr(proc, text: str, timeout: float = 60.0) -> None:  # type: ignore[no-untyped-def]
+    """Until ``text`` appears on the stderr of ``proc`` (which must still run)."""
+    deadline = time.monotonic() + timeout
+    while text not in proc.stderr:
+        assert time.monotonic() < deadline and proc.popen.poll() is None, proc.stderr
+        time.sleep(0.02)
 
 
 def sha(b: bytes) -> str:
@@ -168,7 +184,8 @@ def test_tf_static_reaches_a_late_subscriber(bag100: BagInfo, domain: DomainClai
         assert late.finish() == 0, late.stderr
         assert same_bytes(late.json_line()[TF_STATIC]["sha"], bag100.payloads[TF_STATIC])
         player.signal(signal.SIGINT)
-        assert player.finish() == 130, player.stderr
+        assert player.finish() == 0, player.stderr  # the user's stop: exit 0, saying how far it got
+        assert "stmot replay: interrupted by SIGINT after " in player.stderr and "Traceback" not in player.stderr
     finally:
         for p in (early, player, late):
             if p is not None:
@@ -184,7 +201,8 @@ def test_lockstep_waits_for_each_frame_output(bag30: BagInfo, domain: DomainClai
     try:
         summary = tmp_path / "summary.json"
         player = replay([str(bag30.path), "--rate", "0", "--lockstep", "--wait-for-subscribers", "1",
-                         "--wait-topics", IMAGE, DETS, "--summary-json", str(summary)], env)
+                         "--wait-topics", IMAGE, DETS, "--summary-json", str(summary), "--record",
+                         str(tmp_path / "rec")], env)
         assert player.finish() == 0, player.stderr
         report = json.loads(summary.read_text())
         echo.signal(signal.SIGTERM)
@@ -195,6 +213,8 @@ def test_lockstep_waits_for_each_frame_output(bag30: BagInfo, domain: DomainClai
     assert counts["detections"] == 30 and counts["images"] == 30  # no message lost
     assert [tuple(s) for s in counts["stamps"]] == bag30.stamps   # every frame, in order
     assert report["frames"] == 30 and report["published"][DETS] == 30
+    assert (report["complete"], report["frames_expected"], report["frames_played"]) == (True, 30, 30)
+    assert recording(tmp_path / "rec")["stmot.complete"] == "true"  # a finished playback: a complete recording
 
 
 def test_lockstep_timeout_names_the_stamp_and_topics(bag30: BagInfo, domain: DomainClaim) -> None:
@@ -271,3 +291,127 @@ def test_a_stop_ends_the_playback_as_interrupted(bag100: BagInfo, ros_domain: Do
         host.destroy_node()
     assert r.interrupted and r.loops == 0 and 3 <= r.published[DETS] < 100 and r.bag_s > 0
     assert "interrupted:" in r.summary()
+
+
+# -- a failed playback says so, and its recording is marked incomplete ------------------------------------------
+@pytest.mark.parametrize("how", ["exits", "killed"])
+def test_lockstep_names_the_output_node_that_is_gone(bag100: BagInfo, domain: DomainClaim, tmp_path: Path,
+                                                     how: str) -> None:
+    """The node answering the frames ends after 10 of 100 frames: it exits (SIGTERM: it leaves the graph) or is
+    killed (SIGKILL: it stays in the graph until its DDS lease expires, and answers nothing). The player stops
+    with one line naming the topic, the node and the frame, well before its (here 60 s) lockstep timeout, and
+    the recording is kept, marked incomplete."""
+    env = domain.env()
+    echo = node("echo", ["--delay", "0.05"], env)  # 50 ms per frame: 100 frames take 5 s at least
+    rec = tmp_path / "rec"
+    try:
+        player = replay([str(bag100.path), "--rate", "0", "--lockstep", "--lockstep-timeout", "60", "--record",
+                         str(rec), "-q"], env)
+        echo.wait_line("echo 10")
+        if how == "exits":
+            echo.signal(signal.SIGTERM)
+        else:
+            echo.popen.kill()
+        assert player.finish() == 2, player.stderr
+    finally:
+        echo.stop()
+        player.stop()
+    err = player.stderr
+    assert "Traceback" not in err, err
+    line = next(x for x in err.splitlines() if x.startswith(GONE))
+    why = "it left the ROS graph" if how == "exits" else "and no answer to a parameter request within 2 s"
+    assert " of 100 (" in line and why in line, line
+    assert f"; the recording {rec} is kept, marked incomplete (" in line and "within 60.0 s" not in err, line
+    custom = recording(rec)
+    assert custom["stmot.complete"] == "false" and "(node /replay_test_echo) is gone" in custom[
+        "stmot.incomplete_reason"], custom
+    assert custom["stmot.frames_expected"] == "100" and 5 <= int(custom["stmot.frames_played"]) < 100, custom
+
+
+def test_a_recording_at_the_recorded_rate_names_a_killed_node(bag100: BagInfo, domain: DomainClaim,
+                                                              tmp_path: Path) -> None:
+    """Without lockstep, the producer of the recorded /tracks is watched too: killed after 10 frames, it sends no
+    more and answers nothing, and the playback ends in error with the recording marked incomplete."""
+    env = domain.env()
+    echo = node("echo", [], env)
+    rec = tmp_path / "rec"
+    try:
+        player = replay([str(bag100.path), "--rate", "1", "--record", str(rec), "-q"], env)
+        echo.wait_line("echo 10")
+        echo.popen.kill()
+        assert player.finish() == 2, player.stderr
+    finally:
+        echo.stop()
+        player.stop()
+    err = player.stderr
+    assert GONE in err and "Traceback" not in err, err
+    custom = recording(rec)
+    assert custom["stmot.complete"] == "false" and "is gone" in custom["stmot.incomplete_reason"], custom
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_mid_playback_exits_0_and_keeps_the_recording_marked_incomplete(
+        bag100: BagInfo, domain: DomainClaim, tmp_path: Path, sig: signal.Signals) -> None:
+    env = domain.env()
+    echo = node("echo", ["--delay", "0.05"], env)
+    rec, summary = tmp_path / "rec", tmp_path / "summary.json"
+    try:
+        player = replay([str(bag100.path), "--rate", "0", "--lockstep", "--record", str(rec), "--summary-json",
+                         str(summary)], env)
+        echo.wait_line("echo 10")
+        player.signal(sig)
+        assert player.finish() == 0, player.stderr
+    finally:
+        echo.stop()
+        player.stop()
+    err = player.stderr
+    assert "Traceback" not in err, err
+    assert re.search(rf"stmot replay: interrupted by {sig.name} after \d+ of 100 frames; the recording {rec} is "
+                     r"kept, marked incomplete", err), err
+    report = json.loads(summary.read_text())
+    assert report["interrupted"] and not report["complete"] and report["incomplete_reason"] == "interrupted"
+    custom = recording(rec)
+    assert (custom["stmot.complete"], custom["stmot.incomplete_reason"], custom["stmot.frames_expected"]) == \
+        ("false", "interrupted", "100")
+    assert int(custom["stmot.frames_played"]) == report["frames_played"] >= 5
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_waiting_for_the_node_exits_0(bag30: BagInfo, domain: DomainClaim, tmp_path: Path,
+                                                      sig: signal.Signals) -> None:
+    """Start-up: no node yet, the player waits for one (discovery). A signal ends it at once, exit 0, no
+    traceback; the recording had not begun (no publisher of /tracks to learn its type from), so there is none,
+    and no hidden partial folder either."""
+    rec = tmp_path / "rec"
+    player = replay([str(bag30.path), "--lockstep", "--record", str(rec)], domain.env())
+    try:
+        wait_stderr(player, "waiting for a node publishing /tracks")
+        player.signal(sig)
+        assert player.finish() == 0, player.stderr
+    finally:
+        player.stop()
+    err = player.stderr
+    assert "Traceback" not in err and "error" not in err, err
+    assert f"stmot replay: interrupted by {sig.name} after 0 of 30 frames; nothing was recorded" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_lockstep_timeout_marks_the_recording_incomplete(bag30: BagInfo, domain: DomainClaim,
+                                                           tmp_path: Path) -> None:
+    """Any error ends the playback with the recording kept and marked incomplete, with the error as the reason:
+    here a consumer that takes the frames and never answers (lockstep timeout); what is recorded is the
+    player's own /detections."""
+    env = domain.env()
+    sub = node("counter", counter_args({DETS: DET_T}, {DETS: 10**6}), env)
+    rec = tmp_path / "rec"
+    try:
+        player = replay([str(bag30.path), "--rate", "0", "--lockstep", "--lockstep-output", "/nobody",
+                         "--lockstep-output-type", DET_T, "--lockstep-timeout", "1", "--wait-for-subscribers", "1",
+                         "--wait-topics", DETS, "--record", str(rec), "--record-topics", DETS], env)
+        assert player.finish() == 2, player.stderr
+    finally:
+        sub.stop()
+    assert f"; the recording {rec} is kept, marked incomplete (0 of 30 frames)" in player.stderr, player.stderr
+    custom = recording(rec)
+    assert custom["stmot.complete"] == "false" and custom["stmot.frames_played"] == "0", custom
+    assert custom["stmot.incomplete_reason"].startswith("lockstep: no message with header stamp"), custom

@@ -47,7 +47,20 @@ def test_rtf_and_json() -> None:
     assert data["published"] == {"/camera/image_raw": 30, "/detections": 29} and data["rtf"] == pytest.approx(2.0)
     assert data["record_path"] == "rec" and data["bag"] == "bags/b" and "frame_sent_ns" not in data
     assert set(data) == {"bag", "published", "types", "recorded", "record_path", "wall_s", "bag_s", "rtf", "loops",
-                         "frames", "clock_published", "interrupted", "skipped"}
+                         "frames", "clock_published", "interrupted", "skipped", "complete", "incomplete_reason",
+                         "frames_expected", "frames_played"}
+    assert data["complete"] is True and data["incomplete_reason"] is None
+
+
+def test_an_incomplete_playback_says_why_and_how_far_it_got() -> None:
+    r = report(record_path=Path("rec"), recorded={"/tracks": 12}, frames_expected=30, frames_played=12,
+               incomplete_reason="interrupted", interrupted=True)
+    assert not r.complete and r.progress_text() == "12 of 30 frames"
+    assert r.summary().splitlines()[-1] == "recorded 12 messages into rec, marked incomplete (interrupted)"
+    data = r.to_json()
+    assert (data["complete"], data["incomplete_reason"], data["frames_expected"], data["frames_played"]) == \
+        (False, "interrupted", 30, 12)
+    assert report().progress_text() == "59 messages"  # no frame topic: the messages published
 
 
 def test_progress_shows_the_real_time_factor(capsys: pytest.CaptureFixture[str]) -> None:
