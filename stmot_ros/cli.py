@@ -6,7 +6,8 @@
     stmot demo [--mot15 SEQ] [-o DIR]                 # a generated drive through the node over DDS, scored
     stmot convert PATH... -o BAGS_DIR [--raw] [...]   # MOTChallenge -> rosbag2 (MCAP) bags
     stmot export BAG [--topic /tracks] -o FILE.txt    # Detection2DArray topic -> MOTChallenge rows
-    stmot info BAG                                    # what ros2 bag info prints
+    stmot info BAG [--check]                          # what ros2 bag info prints; --check reads every record
+    stmot reindex BAG [-o OUT]                        # rebuild a cut-off MCAP bag (as ros2 bag reindex)
     stmot replay BAG [--rate R] [--lockstep] [--record OUT --record-topics T...]   # ros2 bag play/record
     stmot node --ros-args ...                         # the tracking node (stmot_node)
     stmot synth -o bags/NAME [--preset clean] [--seed N] [--duration S] [...]   # synthetic driving bag
@@ -17,6 +18,7 @@ printed with tabulate (:func:`_print_table`).
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import json
 import os
@@ -144,24 +146,76 @@ def default_mot15() -> Path:
 def cmd_track(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from stmot_ros.mot15 import MOTSequence, find_sequences
-    from stmot_ros.runner import save_run, track_sequence
+    from stmot_ros.mot15 import DEFAULT_FRAME_RATE, MOTSequence, find_sequences
+    from stmot_ros.runner import prepare_output, results_path, save_run, track_sequence
     cfg = _config(args)
+    kitti = _kitti_root(args.paths)
+    if kitti is not None:
+        from stmot_ros.kitti.commands import track_kitti
+        return track_kitti(kitti, args, cfg, _print_table)
+    _no_kitti_options(args, "track")
+    paths = find_sequences(args.paths)
+    prepare_output(args.output)  # a bad -o fails before any tracking
     summary = []
-    for path in find_sequences(args.paths):
+    bad_images = 0
+
+    def on_bad_image(frame: int, reason: str) -> None:
+        tqdm.write(f"stmot track: warning: frame {frame}: {reason}; tracked without image features",
+                   file=sys.stderr)
+
+    for path in paths:
         seq = MOTSequence.open(path, **_given(args, default_frame_rate="frame_rate"))
+        if seq.info.frame_rate_assumed:
+            print(f"stmot track: warning: {path / 'seqinfo.ini'} is missing: size and length from the images, "
+                  f"frame rate assumed {DEFAULT_FRAME_RATE:g} Hz (--frame-rate sets it)", file=sys.stderr)
+        results_path(args.output, seq.info.name)  # a folder in the way fails before tracking
         with tqdm(total=len(seq.frames()), desc=seq.info.name, unit="frame", disable=args.quiet,
                   leave=False) as bar:
-            run = track_sequence(seq, cfg, on_frame=lambda _f: bar.update())
+            run = track_sequence(seq, cfg, on_frame=lambda _f: bar.update(),
+                                 skip_bad_images=args.skip_bad_images, on_bad_image=on_bad_image)
         out = save_run(run, args.output)
+        bad_images += len(run.bad_images)
         summary.append((run.name, run.frames, len(run.rows), run.fps, str(out)))
     _print_table(["sequence", "frames", "boxes", "tracker fps", "output"], summary)
+    if bad_images:
+        print(f"stmot track: {bad_images} truncated or corrupt image(s) tracked without image features "
+              "(--skip-bad-images)", file=sys.stderr)
     return 0
+
+
+def _kitti_root(paths: Sequence[Path]) -> Path | None:
+    """The KITTI tracking folder when ``paths`` is one (``label_02/``, ``calib/``, ...), else None."""
+    from stmot_ros.kitti.dataset import is_kitti_root
+    return paths[0] if len(paths) == 1 and is_kitti_root(paths[0]) else None
+
+
+def _no_kitti_options(args: argparse.Namespace, command: str) -> None:
+    for name in ("sequences", "detector", "image_size"):
+        if getattr(args, name, None) is not None:
+            raise StmotError(f"--{name.replace('_', '-')} applies to a KITTI tracking folder only "
+                             f"(label_02/, calib/, ...), not to the MOTChallenge path(s) given to {command}")
+
+
+def _add_kitti_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("a KITTI tracking folder (label_02/, calib/, poses/, det/<detector>/<Class>/)")
+    g.add_argument("--sequences", nargs="+", metavar="SEQ", help="these sequences, e.g. 0000 0004 (default: all)")
+    g.add_argument("--detector", help="the det/ subfolder to read (default: the only one present)")
+    g.add_argument("--image-size", type=_size, help="image size WIDTHxHEIGHT (default: KITTI's, by sequence)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from stmot_ros.evaluation import evaluate_folders
-    report = evaluate_folders(args.gt, args.results)
+    kitti = _kitti_root(args.gt)
+    if kitti is not None:
+        from stmot_ros.kitti.commands import eval_kitti
+        report = eval_kitti(kitti, args)
+        print(report.table())
+        _write_json(args.json, report.to_json())
+        return 0
+    _no_kitti_options(args, "eval")
+    report = evaluate_folders(args.gt, args.results, allow_incomplete=args.allow_incomplete)
+    for text in report.warnings:
+        print(f"stmot eval: warning: {text}", file=sys.stderr)
     print(report.table())
     _write_json(args.json, report.to_json())
     return 0
@@ -199,7 +253,8 @@ def _convert_options(args: argparse.Namespace):
     start = {} if args.start_time is None else {"start_ns": parse_start_time(args.start_time)}
     return ConvertOptions(
         raw=args.raw, camera_file=args.camera, odom_csv=args.odom, skip_bad_frames=args.skip_bad_frames,
-        overwrite=args.overwrite, verify_images=args.verify_images, fsync=args.fsync, **start,
+        skip_bad_images=args.skip_bad_images, overwrite=args.overwrite, verify_images=args.verify_images,
+        fsync=args.fsync, **start,
         **_given(args, hfov_deg="hfov", class_id="class_id", mount_height="mount_height", pitch_deg="pitch",
                  default_frame_rate="frame_rate"))
 
@@ -239,16 +294,20 @@ def cmd_convert(args: argparse.Namespace) -> int:
                   for r in results], floatfmt=["", "", "", "", ".1f", ".2f", ".1f", ""])
     skipped = sum(len(r.skipped) for r in results)
     if skipped:
-        print(f"stmot convert: {skipped} frame(s) skipped (--skip-bad-frames)", file=sys.stderr)
+        flag = "--skip-bad-frames" if args.skip_bad_frames else "--skip-bad-images"
+        print(f"stmot convert: {skipped} frame(s) skipped ({flag})", file=sys.stderr)
     return 0
 
 
 def _bench_convert(args: argparse.Namespace, options) -> int:
     from stmot_ros.bags.bench import bench_convert
     from stmot_ros.mot15 import find_sequences
+    paths = find_sequences(args.paths)
+    if args.output is not None:  # the folder the benchmark writes into, made as the conversion's -o would be
+        args.output.mkdir(parents=True, exist_ok=True)
     results = {}
     rows = []
-    for path in find_sequences(args.paths):
+    for path in paths:
         b = bench_convert(path, rounds=args.rounds, workdir=args.output, options=options)
         results[b.sequence] = b.to_json()
         for mode in ("copy", "default", "raw"):
@@ -264,17 +323,38 @@ def _bench_convert(args: argparse.Namespace, options) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from stmot_ros.bags import export_topic, parse_start_time
     res = export_topic(args.bag, args.topic, args.output, frame_rate=args.frame_rate,
-                       start_ns=parse_start_time(args.start_time) if args.start_time is not None else None)
+                       start_ns=parse_start_time(args.start_time) if args.start_time is not None else None,
+                       allow_incomplete=args.allow_incomplete)
     print(f"{res.topic}: {res.messages} messages -> {res.rows} rows in {res.path} "
           f"({res.clock.frame_rate:g} Hz, start {res.clock.start_ns} ns, from {res.clock.source})")
     for ident, num in res.remapped_ids.items():
         print(f"stmot export: warning: id {ident!r} is not an integer; written as {num}", file=sys.stderr)
+    if res.incomplete is not None:
+        print(f"stmot export: warning: {args.bag} is an incomplete recording ({res.incomplete.reason}): "
+              f"{res.incomplete.counts()}; marked in {res.path}.incomplete for stmot eval", file=sys.stderr)
     return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
     from stmot_ros.bags import bag_info
-    sys.stdout.write(bag_info(args.bag).format())
+    if args.check:
+        from stmot_ros.bags.check import check_bag
+        results = check_bag(args.bag)
+        for r in results:
+            print(r.line())
+        return 0 if all(r.problem is None for r in results) else 2
+    info = bag_info(args.bag)
+    sys.stdout.write(info.format())
+    for text in info.notes:
+        print(f"stmot info: warning: {text}", file=sys.stderr)
+    return 0
+
+
+def cmd_reindex(args: argparse.Namespace) -> int:
+    from stmot_ros.bags.reindex import reindex
+    res = reindex(args.bag, args.output)
+    for line in res.lines():
+        print(line)
     return 0
 
 
@@ -328,15 +408,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder for <sequence>.txt")
     _option(p, "--frame-rate", type=float, default_of="stmot_ros.mot15:DEFAULT_FRAME_RATE",
-            help="frame rate (Hz) when seqinfo.ini is missing")
+            help="frame rate (Hz) of a sequence without seqinfo.ini (assumed with a warning when not given; "
+                 "required when the folder has a calibration sidecar)")
+    p.add_argument("--skip-bad-images", action="store_true",
+                   help="track a frame whose image is truncated or corrupt without image features (a warning "
+                        "naming the file, a count at the end) instead of failing")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_kitti_args(p)
     _add_config_args(p)
     p.set_defaults(func=cmd_track)
 
     p = sub.add_parser("eval", help="score MOTChallenge results against ground truth (TrackEval)")
     p.add_argument("--gt", nargs="+", type=Path, required=True, help="sequence folder(s) or parent folder(s)")
-    p.add_argument("--results", type=Path, required=True, help="folder of <sequence>.txt results")
+    p.add_argument("--results", type=Path, required=True,
+                   help="folder of <sequence>.txt results, or of recorded bags <sequence>/ (their /tracks)")
     p.add_argument("--json", type=Path, help="also write the metrics as JSON here")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="score results of an incomplete recording too (warns how many frames are missing)")
+    p.add_argument("--sequences", nargs="+", metavar="SEQ",
+                   help="KITTI: score these sequences of the --gt folder (default: every results file's)")
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("bench", help="tracker frames/s and per-stage time (images decoded beforehand)")
@@ -372,11 +462,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start-time", help="stamp of frame 1: seconds since the epoch or ISO 8601 "
                    "(default 2015-01-01T00:00:00Z)")
     p.add_argument("--skip-bad-frames", action="store_true", help="warn and skip bad frames instead of failing")
+    p.add_argument("--skip-bad-images", action="store_true",
+                   help="warn (naming the file) and skip a frame whose image is truncated or corrupt, writing "
+                        "none of its messages; other problems stay errors")
     p.add_argument("--overwrite", action="store_true", help="replace existing output bags")
-    p.add_argument("--verify-images", action="store_true", help="fully decode every image (slower)")
+    p.add_argument("--verify-images", action="store_true",
+                   help="fully decode every image, failing on the damage the decoder reports (slower; "
+                        "without it the headers and end marker are checked: truncation is found, damaged "
+                        "image data is not)")
     p.add_argument("--fsync", action="store_true", help="flush each bag to disk before moving it into place")
-    _option(p, "--frame-rate", type=float, default_of=convert + "default_frame_rate",
-            help="frame rate (Hz) when seqinfo.ini is missing")
+    p.add_argument("--frame-rate", type=float,
+                   help="frame rate (Hz) of a sequence without seqinfo.ini (required for one: the bag's stamps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--bench", action="store_true", help="measure conversion speed beside a plain copy instead")
     p.add_argument("--rounds", type=int, default=5, help="with --bench: timed rounds (medians reported)")
@@ -390,6 +486,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True, help="MOTChallenge .txt to write")
     p.add_argument("--frame-rate", type=float, help="frame rate (default: from the bag)")
     p.add_argument("--start-time", help="stamp of frame 1 (default: from the bag)")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="export an incomplete recording too (writes OUT.incomplete beside it for stmot eval)")
     p.set_defaults(func=cmd_export)
 
     from stmot_ros.replay.cli import add_parser as add_replay_parser
@@ -421,8 +519,34 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
     p.add_argument("bag", type=Path, help=BAG_HELP)
+    p.add_argument("--check", action="store_true",
+                   help="read every record (and chunk CRC) instead: OK, or the first damaged byte offset")
     p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("reindex", help="rebuild a cut-off or damaged MCAP bag's summary and metadata.yaml "
+                                       "(as ros2 bag reindex)")
+    p.add_argument("bag", type=Path, help="bag folder, its .mcap file, or the hidden .NAME.partial-* folder a "
+                                          "killed recording left")
+    p.add_argument("-o", "--output", type=Path,
+                   help="write the recovered bag to this new folder (default: in place; a hidden partial folder's "
+                        "bag goes to NAME beside it)")
+    p.set_defaults(func=cmd_reindex)
     return parser
+
+
+_DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO}
+
+
+def _os_error_line(exc: OSError) -> str | None:
+    """One line for an OSError that names a file (a path the user gave, or a file in it) or that is the disk's
+    (full, quota, read-only, I/O error); None for any other (a bug, to be seen with its traceback)."""
+    reason = exc.strerror or str(exc)
+    if exc.filename is not None:
+        where = str(exc.filename) if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
+        return f"{where}: {reason}"
+    if exc.errno in _DISK_ERRNOS:
+        return f"a write failed: {reason}"
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -430,19 +554,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["node"]:  # everything after "node" belongs to ROS (--ros-args ...)
         from stmot_ros.node.node import main as node_main
         return node_main(argv[1:])
-    args = build_parser().parse_args(argv)
-    from stmot_ros.runtime import reuse_large_buffers, single_threaded_blas
-    single_threaded_blas()
-    reuse_large_buffers()
-    try:
-        return int(args.func(args))
-    except StmotError as exc:
-        print(f"stmot {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"stmot {args.command}: interrupted", file=sys.stderr)
-        return 130
-
+    from stmot_ros.runtime import reuse_large_buffers, sigterm_raises_interrupt, single_threaded_blas
+    command = argv[0] if argv else "stmot"
+    # SIGTERM as Ctrl-C from here on, start-up included: each command cleans up on KeyboardInterrupt
+    with sigterm_raises_interrupt():
+        try:
+            args = build_parser().parse_args(argv)
+            single_threaded_blas()
+            reuse_large_buffers()
+            return int(args.func(args))
+        except StmotError as exc:
+            print(f"stmot {command}: error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # what no command turned into its own error: a path or the disk, said in one line
+            text = _os_error_line(exc)
+            if text is None:
+                raise
+            print(f"stmot {command}: error: {text}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"stmot {command}: interrupted", file=sys.stderr)
+            # stopping a player is the normal way to end it (as ros2 bag play); other commands were cut short
+            return 0 if command == "replay" else 130
 
 if __name__ == "__main__":
     sys.exit(main())

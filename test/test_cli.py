@@ -114,3 +114,120 @@ def test_tables_keep_text_columns_as_text(capsys) -> None:
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split() == ["sequence", "frames", "fps"]
     assert lines[2].split() == ["05", "7", "12.3"] and lines[3].split() == ["TUD-Campus", "71", "100.0"]
+
+
+# --- stmot track: failures are one line and exit code 2, nothing already written is lost --------------------
+
+FRAMES = 8
+SEQINFO = "[Sequence]\nname={name}\nimDir=img1\nframeRate=10\nseqLength={n}\nimWidth=96\nimHeight=64\nimExt=.jpg\n"
+
+
+def tiny_sequence(root: Path, name: str = "Tiny", seqinfo: bool = True) -> Path:
+    """``FRAMES`` noise JPEGs (96x64) with one person-sized box moving right by 2 px a frame."""
+    seq = root / name
+    (seq / "img1").mkdir(parents=True)
+    (seq / "det").mkdir()
+    rng = np.random.default_rng(3)
+    rows = []
+    for k in range(1, FRAMES + 1):
+        img = rng.integers(0, 255, (64, 96, 3), dtype=np.uint8)
+        assert cv2.imwrite(str(seq / "img1" / f"{k:06d}.jpg"), img)
+        rows.append(f"{k},-1,{10 + 2 * k},12,16,40,0.9,-1,-1,-1\n")
+    (seq / "det" / "det.txt").write_text("".join(rows))
+    if seqinfo:
+        (seq / "seqinfo.ini").write_text(SEQINFO.format(name=name, n=FRAMES))
+    return seq
+
+
+def damage_scan(path: Path, count: int = 16) -> None:
+    """Zero ``count`` bytes in the middle of the JPEG's entropy-coded data (headers and end marker intact)."""
+    data = path.read_bytes()
+    sos = data.index(b"\xff\xda")
+    start = sos + 2 + int.from_bytes(data[sos + 2:sos + 4], "big")
+    mid = (start + len(data) - 2) // 2
+    path.write_bytes(data[:mid] + bytes(count) + data[mid + count:])
+
+
+def _one_error_line(err: str, command: str = "track") -> str:
+    lines = [line for line in err.strip().splitlines() if line]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"stmot {command}: error: "), err
+    return lines[0]
+
+
+def test_track_output_that_is_a_file(tmp_path: Path, capsys) -> None:
+    seq = tiny_sequence(tmp_path / "data")
+    target = tmp_path / "results.txt"
+    target.write_text("keep\n")
+    assert main(["track", str(seq), "-o", str(target), "-q"]) == 2
+    assert "results.txt: is a file, not a folder" in _one_error_line(capsys.readouterr().err)
+    assert target.read_text() == "keep\n"
+
+
+def test_track_result_path_that_is_a_folder_keeps_the_earlier_sequences(tmp_path: Path, capsys) -> None:
+    tiny_sequence(tmp_path / "data", "A")
+    tiny_sequence(tmp_path / "data", "B")
+    out = tmp_path / "out"
+    (out / "B.txt").mkdir(parents=True)
+    assert main(["track", str(tmp_path / "data"), "-o", str(out), "-q"]) == 2
+    assert "B.txt: is a folder" in _one_error_line(capsys.readouterr().err)
+    assert (out / "A.txt").is_file() and len(np.loadtxt(out / "A.txt", delimiter=",", ndmin=2)) > 0
+    assert (out / "B.txt").is_dir() and sorted(p.name for p in out.iterdir()) == ["A.txt", "B.txt"]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "zero-scan"])
+def test_track_bad_jpeg_names_the_file_or_is_skipped_with_a_count(tmp_path: Path, capsys, damage: str) -> None:
+    seq = tiny_sequence(tmp_path / "data")
+    img = seq / "img1" / "000005.jpg"
+    if damage == "truncate":
+        img.write_bytes(img.read_bytes()[: len(img.read_bytes()) // 2])
+    else:
+        damage_scan(img)
+    out = tmp_path / "out"
+    assert main(["track", str(seq), "-o", str(out), "-q"]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "000005.jpg: " in line and ("truncated JPEG" in line or "corrupt image data" in line)
+    assert not out.exists() or list(out.iterdir()) == []
+    assert main(["track", str(seq), "-o", str(out), "-q", "--skip-bad-images"]) == 0
+    err = capsys.readouterr().err
+    assert "stmot track: warning: frame 5: " in err and "000005.jpg" in err and "without image features" in err
+    assert "1 truncated or corrupt image(s) tracked without image features" in err
+    assert (out / "Tiny.txt").is_file()
+
+
+def test_track_without_seqinfo_says_which_frame_rate_it_assumed(tmp_path: Path, capsys) -> None:
+    seq = tiny_sequence(tmp_path / "data", seqinfo=False)
+    assert main(["track", str(seq), "-o", str(tmp_path / "o"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "stmot track: warning: " in err and "seqinfo.ini is missing" in err and "assumed 30 Hz" in err
+    assert main(["track", str(seq), "-o", str(tmp_path / "o"), "-q", "--frame-rate", "10"]) == 0
+    assert "seqinfo.ini" not in capsys.readouterr().err
+
+
+def test_an_os_error_naming_a_file_is_one_line(tmp_path: Path, capsys) -> None:
+    """The net in main(): ``bench --json`` naming a folder (IsADirectoryError) is one line, exit 2."""
+    seq = tiny_sequence(tmp_path / "data")
+    (tmp_path / "b.json").mkdir()
+    assert main(["bench", str(seq), "--repeats", "1", "--json", str(tmp_path / "b.json")]) == 2
+    assert "b.json: Is a directory" in _one_error_line(capsys.readouterr().err, "bench")
+
+
+def test_an_os_error_that_names_nothing_is_not_hidden(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """Only OSErrors that name a file or are the disk's become one line; any other is a bug and keeps its
+    traceback. A disk error that names no file (a write to an open file) is one line too."""
+    import errno
+
+    import stmot_ros.cli as cli
+
+    def broken(_args: object) -> int:
+        raise OSError(errno.EINVAL, "Invalid argument")
+
+    def full(_args: object) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cli, "cmd_info", broken)
+    with pytest.raises(OSError, match="Invalid argument"):
+        main(["info", "x"])
+    monkeypatch.setattr(cli, "cmd_info", full)
+    assert main(["info", "x"]) == 2
+    assert "a write failed: No space left on device" in _one_error_line(capsys.readouterr().err, "info")

@@ -1,0 +1,40 @@
+"""``stmot track`` and ``stmot eval`` on a KITTI tracking folder (the parts of the commands that differ from
+MOTChallenge; :mod:`stmot_ros.cli` chooses them when the path is a KITTI root)."""
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from stmot_ros.core.config import TrackerConfig
+
+__all__ = ["track_kitti", "eval_kitti"]
+
+
+def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
+                print_table: Callable[[Sequence[str], list[tuple[Any, ...]]], None]) -> int:
+    """Track the sequences of ``root`` (``--sequences``, default all) and write ``OUT/<seq>.txt`` KITTI results."""
+    from tqdm import tqdm
+
+    from stmot_ros.kitti.dataset import find_kitti_sequences
+    from stmot_ros.kitti.results import write_kitti_results
+    from stmot_ros.kitti.tracking import track_kitti_sequence
+    from stmot_ros.runner import prepare_output, results_path
+    seqs = find_kitti_sequences(root, args.sequences, detector=args.detector, image_size=args.image_size)
+    prepare_output(args.output)
+    summary = []
+    for seq in seqs:
+        path = results_path(args.output, seq.name)
+        with tqdm(total=3 * seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
+            tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _c, _k: bar.update())
+        write_kitti_results(path, tracks)
+        summary.append((seq.name, seq.num_frames, len(tracks.frames), str(path)))
+    print_table(["sequence", "frames", "boxes", "output"], summary)
+    return 0
+
+
+def eval_kitti(root: Path, args: argparse.Namespace) -> Any:
+    """Score ``--results`` against ``root``'s ``label_02`` with TrackEval's Kitti2DBox (car, pedestrian)."""
+    from stmot_ros.kitti.evaluate import evaluate_kitti_folder
+    return evaluate_kitti_folder(root, args.results, sequences=args.sequences)

@@ -1,0 +1,80 @@
+"""Running the tracker over a KITTI sequence: one tracker per class, KITTI results out.
+
+The tracker is single-class, so every class of :data:`~stmot_ros.kitti.dataset.KITTI_CLASSES` gets its own
+:class:`~stmot_ros.core.tracker.Tracker` fed with that class's detections. Frames: KITTI frame k is the
+tracker's frame k + 1 (the output lag stage is keyed by it) and is written back as k. Ids are made unique over
+the sequence: each class's ids are shifted past the largest id of the classes before it. There are no images,
+so the spatial and temporal features are skipped on every frame (:class:`~stmot_ros.core.tracker.FrameInput`).
+
+With ``calibrate``, every frame carries the camera (P2's fx, fy, cx, cy, the image size, 1.65 m above the
+road, no pitch) and the base's ego pose from the poses (:func:`stmot_ros.kitti.geometry.odometry_from_poses`,
+stamp k / 10 s), so the tracker places detections on the road, applies the safe distance and compensates the
+ego motion; without poses the frames go uncalibrated.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from stmot_ros.core.calibration import CameraModel, EgoPose
+from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.fixed_lag import FixedLagOutput
+from stmot_ros.core.tracker import FrameInput, Tracker
+from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiSequence
+from stmot_ros.kitti.errors import KittiError
+from stmot_ros.kitti.geometry import CAMERA_HEIGHT, odometry_from_poses
+from stmot_ros.kitti.results import KittiTracks
+
+
+def kitti_camera(seq: KittiSequence, camera_height: float = CAMERA_HEIGHT) -> CameraModel:
+    """The tracker's camera model of camera 2: P2's intrinsics, the image size, ``camera_height`` m, no pitch."""
+    return CameraModel.from_k(seq.intrinsics.ravel(), seq.width, seq.height, camera_height, 0.0)
+
+
+def kitti_ego_poses(seq: KittiSequence, camera_height: float = CAMERA_HEIGHT) -> list[EgoPose] | None:
+    """The base's ego pose at every frame (stamp = frame / frame rate s), or None without poses."""
+    if seq.poses is None:
+        return None
+    odo = odometry_from_poses(seq.poses, seq.frame_rate, camera_height)
+    return [EgoPose(float(t), float(x), float(y), float(yaw))
+            for t, x, y, yaw in odo.odom_rows().tolist()]
+
+
+def track_kitti_sequence(seq: KittiSequence, cfg: TrackerConfig, *, classes: tuple[str, ...] = KITTI_CLASSES,
+                         calibrate: bool = True,
+                         on_frame: Callable[[str, int], None] | None = None) -> KittiTracks:
+    """Track every class of ``classes`` over ``seq``; ``on_frame(class, kitti_frame)`` after each frame.
+    KittiError when the sequence has no detections or a class is unknown."""
+    if seq.detections is None:
+        raise KittiError(f"sequence {seq.name} of {seq.root}: no detections (no det/ folder) to track")
+    unknown = [c for c in classes if c not in KITTI_CLASSES]
+    if unknown:
+        raise KittiError(f"class(es) {', '.join(unknown)}: not one of {', '.join(KITTI_CLASSES)}")
+    camera = kitti_camera(seq) if calibrate else None
+    poses = kitti_ego_poses(seq) if calibrate else None
+    parts: list[KittiTracks] = []
+    next_id = 0
+    for cls in classes:
+        tracker = Tracker(cfg)
+        lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
+        rows: list[tuple[float, ...]] = []
+
+        def add(due: list) -> None:
+            for frame, outputs in due:
+                rows.extend((frame, o.track_id, *o.box, o.score) for o in outputs)
+
+        for k in seq.frames():
+            pose = poses[k] if poses is not None else None
+            tracker.step(FrameInput(seq.detections[k].of_class(cls), None, camera if pose else None, pose))
+            add(lagged.push(seq.tracker_frame(k), tracker.last_snapshots))
+            if on_frame is not None:
+                on_frame(cls, k)
+        add(lagged.flush())
+        part = KittiTracks.from_mot_rows(np.array(rows, dtype=np.float64).reshape(-1, 7), cls)
+        if len(part):
+            part = KittiTracks(part.frames, part.ids - part.ids.min() + next_id, part.classes, part.boxes,
+                               part.scores)
+            next_id = int(part.ids.max()) + 1
+        parts.append(part)
+    return KittiTracks.concat(parts)
