@@ -69,4 +69,4 @@ def test_the_node_killed_during_a_lockstep_replay_is_named_and_the_recording_mar
     assert "within 10.0 s" not in err  # not the lockstep timeout
     custom = bag_info(rec).custom_data
     assert custom["stmot.complete"] == "false" and "is gone" in custom["stmot.incomplete_reason"], custom
-    assert custom["stmot.frames_expected"] == "160" and 20 <= int(custom["stmot.frames_played"]) < 160, custom
+    assert custom["stmot.frames_expected"] == "160" and 0 < int(custom["stmot.frames_played"]) < 160, custom

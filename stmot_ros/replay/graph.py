@@ -22,8 +22,8 @@ from typing import Any
 
 UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose node the graph does not know yet
 WATCH_PERIOD_S = 0.25  # seconds between two looks of a ProducerWatch at the graph
-PING_AFTER_S = 1.0     # seconds without output before the producer is asked for its parameters
-PING_TIMEOUT_S = 2.0   # seconds: a producer that does not answer within this (nor sends output) is gone
+PING_AFTER_S = 0.5     # seconds without output before the producer is asked for its parameters
+PING_TIMEOUT_S = 1.5   # seconds: a producer that does not answer within this (nor sends output) is gone
 
 
 @dataclass(frozen=True)

@@ -78,7 +78,8 @@ def test_producer_watch_takes_a_producer_that_does_not_answer_for_gone(graph: Gr
         assert watch.poll(lambda: 0) is None  # not yet
         now[0] += 0.3
         why = watch.poll(lambda: 0)
-        assert why == "no output for 3.2 s, and no answer to a parameter request within 2 s", why
+        quiet = PING_AFTER_S + PING_TIMEOUT_S + 0.2
+        assert why == f"no output for {quiet:.1f} s, and no answer to a parameter request within {PING_TIMEOUT_S:g} s", why
         now[0] += WATCH_PERIOD_S
         assert watch.poll(lambda: 1) is None  # an output after all: there again
         assert watch.confirm(timeout_s=0.3) == "no answer to a parameter request within 0.3 s"
