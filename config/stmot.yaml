@@ -30,11 +30,13 @@ stmot_node:
     max_odom_gap: 0.5
     # With calibration: a frame waits at most this long (s, wall time) for an odometry sample at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, and the first frames for the first camera_info and odometry (once in vain: not again); 0 never waits.
     odom_wait: 0.1
+    # Overload bound: a frame whose image or detections waited longer than this (s) in the subscription queue (the node busy with earlier frames) is dropped unprocessed and counted (dropped_overload), so that latency stays bounded; 0: never dropped.
+    max_queue_delay: 0.5
     # Publish tracks/markers (MarkerArray in the odom frame) when calibrated.
     publish_markers: true
     # Publish tracks/image, the input image annotated with the tracks.
     publish_debug_image: false
-    # Period of /diagnostics (s).
+    # Period of /diagnostics (s) (start-up only).
     diagnostics_period: 1.0
     # Per-frame processing time (p99) above which diagnostics report WARN (ms).
     max_processing_ms: 50.0
@@ -42,6 +44,8 @@ stmot_node:
     flush_timeout: 0.5
     # Heap memory (MB) written once at start-up and kept, so that the first large images do not wait for fresh memory pages; 0: off (start-up only).
     prefault_mb: 96
+    # Let set_parameters change the parameters that decide what is tracked, eliminated and reported (calibration, safe distance, confidence, NMS, every tracker field...) while the node runs; each change is logged (start-up only).
+    allow_runtime_changes: false
     # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
     # Detections scoring below this are dropped before anything else (detector units).
     # min_confidence: -1000000000.0

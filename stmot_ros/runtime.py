@@ -92,3 +92,41 @@ def sigterm_raises_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+class StopRequest:
+    """Set by SIGINT or SIGTERM inside :func:`stop_signals`: :attr:`signal` names the first one, None before."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
+@contextlib.contextmanager
+def stop_signals() -> Iterator[StopRequest]:
+    """Within the block, SIGINT and SIGTERM only set the :class:`StopRequest` it yields; nothing is raised.
+
+    A long-running process (the node) checks the request between steps and ends them cleanly: the step under
+    way (a frame being tracked, a publisher being created) completes, so no exception cuts through code that
+    holds middleware handles, and the process can exit 0 whenever the signal comes. Signals after the first
+    change nothing (SIGKILL still ends the process at once). Python runs the handler in the main thread when
+    control returns to the interpreter, so a loop blocked in C must wake up now and then (the node's poll
+    timer) to see the request. The previous handlers are restored when the block ends; call it from the main
+    thread.
+    """
+    import signal
+
+    request = StopRequest()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        if request.signal is None:
+            request.signal = signal.Signals(signum).name
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield request
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

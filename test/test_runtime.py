@@ -52,3 +52,22 @@ def test_sigterm_raises_interrupt_inside_the_block_only() -> None:
             "os.kill(os.getpid(), signal.SIGTERM)  # ignored again\n")
     proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_stop_signals_only_set_the_request_once(signame: str) -> None:
+    """Inside the block SIGINT and SIGTERM raise nothing: the first sets the request, later ones change nothing;
+    after it the previous handlers are back."""
+    code = ("import os, signal, sys\n"
+            "from stmot_ros.runtime import stop_signals\n"
+            "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+            "with stop_signals() as stop:\n"
+            "    assert not stop and stop.signal is None\n"
+            f"    os.kill(os.getpid(), signal.{signame})  # the handler runs before the next line\n"
+            f"    assert stop and stop.signal == '{signame}', stop.signal\n"
+            "    os.kill(os.getpid(), signal.SIGINT if stop.signal == 'SIGTERM' else signal.SIGTERM)\n"
+            f"    assert stop.signal == '{signame}'\n"
+            "assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN\n"
+            "assert signal.getsignal(signal.SIGINT) is signal.default_int_handler\n")
+    proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -9,10 +9,10 @@ hands the frames over in stamp order (``on_frame``):
   frames wait as long for the first camera_info and odometry, which come on their own topics and may come after
   them; once one such wait has run out, no frame waits for them again. At most ``sync_queue`` frames wait.
 * **Restarts.** A stamp more than :data:`TIME_JUMP_BACK_NS` older than the last frame's means the source
-  restarted (a looped bag): the frames waiting are handed over, ``on_restart`` is called (the node resets the
-  tracker and what follows it) and pairing starts afresh. For :data:`RESTART_GRACE_S` after that, messages
-  newer than the restarted stream by more than the jump are stragglers of the old one, dropped as
-  ``stale_after_reset``.
+  restarted (a looped bag): the frames waiting are handed over, ``on_restart(reason, stamp_ns)`` is called (the
+  node resets the tracker and what follows it; the new stream's odometry stays) and pairing starts afresh. For
+  :data:`RESTART_GRACE_S` after that, messages newer than the restarted stream by more than the jump are
+  stragglers of the old one, dropped as ``stale_after_reset``.
 """
 from __future__ import annotations
 
@@ -46,10 +46,11 @@ class CalibrationInputs(Protocol):
 
 class FrameAssembler(Generic[I, D]):
     """Pairs, holds and releases frames; see the module docstring. ``on_frame(stamp_ns, image, detections)``
-    processes a frame; ``on_restart(reason)`` resets what follows when the source restarted."""
+    processes a frame; ``on_restart(reason, stamp_ns)`` resets what follows when the source restarted with a
+    message stamped ``stamp_ns``."""
 
     def __init__(self, settings: NodeSettings, calibration: CalibrationInputs, stats: NodeStats,
-                 on_frame: Callable[[int, I, D], None], on_restart: Callable[[str], None],
+                 on_frame: Callable[[int, I, D], None], on_restart: Callable[[str, int], None],
                  clock: Callable[[], float] = time.monotonic) -> None:
         self._sync: StampSynchronizer[I, D] = StampSynchronizer(int(settings.sync_slop * NS_PER_S),
                                                                 settings.sync_queue)
@@ -99,7 +100,7 @@ class FrameAssembler(Generic[I, D]):
             self.release(force=True)  # the frames waiting belong to the stream before the restart
             self._sync.reset()
             self._last_frame_ns = None
-            self._on_restart(reason)
+            self._on_restart(reason, stamp)
         elif self._restart is not None:
             newest, until = self._restart
             if self._clock() > until:

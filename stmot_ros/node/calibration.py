@@ -6,6 +6,14 @@ model and the ego pose that the tracker's world placement and safe distance need
 (height, pitch, offsets) comes from ``/tf_static`` when ``camera_from_tf`` and a transform to the image's frame
 are there, from ``camera_height`` / ``camera_pitch`` otherwise. Bad messages are counted (``stats.dropped``) and
 warned about (throttled); they never raise.
+
+While calibration is asked for, each frame's outcome goes into ``stats.calibration`` for the health rules: None
+when its pose was interpolated, else what was missing (``no camera_info``, ``no odometry``, ``odometry silent
+for X s``) or degraded (``pose extrapolated``). Odometry is *gone* for a frame when its newest sample is more
+than ``max_odom_gap`` older than the frame and none has come for ``max_odom_gap`` s of wall time: the frame
+does not wait for one (:meth:`odometry_behind` is False) and is processed uncalibrated at once; when odometry
+comes back, frames wait for it again. (Odometry that still comes but lags, e.g. queued behind a burst, is
+waited for.)
 """
 from __future__ import annotations
 
@@ -20,9 +28,10 @@ from stmot_ros.core.calibration import CalibrationError, CameraModel, EgoPose, P
 from stmot_ros.errors import StmotError
 from stmot_ros.node.params import NodeSettings
 
-POSE_SAMPLES = 4096  # odometry samples kept at most (besides the odom_buffer seconds): 40 s at 100 Hz
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.throttle import ThrottledLog
+
+POSE_SAMPLES = 4096  # odometry samples kept at most (besides the odom_buffer seconds): 40 s at 100 Hz
 
 
 class CalibrationState:
@@ -40,6 +49,8 @@ class CalibrationState:
         self.calibration: CameraCalibration | None = None
         self.camera: CameraModel | None = None
         self._mount: tuple[float, float, float, float] | None = None  # (x, y, height, pitch) from /tf_static
+        self._odom_at: float | None = None       # clock s of the last odometry taken
+        self._last_applied: bool | None = None   # whether the last frame was calibrated (None: no frame yet)
 
     @property
     def settings(self) -> NodeSettings:
@@ -67,6 +78,7 @@ class CalibrationState:
         if calib != self.calibration:
             self.calibration = calib
             self.camera = self._camera_model(calib)
+            self._last_applied = None if self._last_applied is False else self._last_applied
         return True
 
     def tf_static(self, msg: Any) -> None:
@@ -98,28 +110,70 @@ class CalibrationState:
             self._log.warning("odom", f"odometry rejected: {e}")
             return False
         self.odom_frame = str(msg.header.frame_id) or "odom"
+        self._odom_at = self._clock()
+        self._last_applied = None if self._last_applied is False else self._last_applied  # the next frame tells
         return True
+
+    def restart(self, stamp_ns: int, jump_s: float) -> None:
+        """The source restarted with a frame stamped ``stamp_ns``: poses more than ``jump_s`` newer belong to the
+        stream before the restart and go; those of the new stream (its odometry may come first) stay."""
+        span = self.poses.span
+        if span is not None and span[1] > stamp_ns / NS_PER_S + jump_s:
+            self.poses.clear()
 
     # ------------------------------------------------------------------ what frames need
     def inputs(self, stamp_ns: int) -> tuple[CameraModel | None, EgoPose | None]:
         """(camera model, ego pose) for a frame stamped ``stamp_ns``; (None, None) when calibration is off or
-        cannot apply (warned; an odometry gap is counted as ``odom_gap``)."""
+        cannot apply (warned; an odometry gap is counted as ``odom_gap``). The outcome goes into
+        ``stats.calibration`` (see the module docstring)."""
         if not self._settings.calibrate:
             return None, None
+        camera, pose, problem = self._inputs(stamp_ns / NS_PER_S)
+        self._stats.calibration.add(problem)
+        self._last_applied = pose is not None
+        return camera, pose
+
+    def _inputs(self, t: float) -> tuple[CameraModel | None, EgoPose | None, str | None]:
         if self.camera is None:
-            self._log.warning("no_camera_info", "no camera_info received: world placement and safe distance are off")
-            return None, None
-        if not len(self.poses):
+            if self.calibration is None:
+                self._log.warning("no_camera_info",
+                                  "no camera_info received: world placement and safe distance are off")
+                return None, None, "no camera_info"
+            return None, None, "camera model invalid (see the warning)"
+        span = self.poses.span
+        if span is None:
             self._log.warning("no_odom", "no odometry received: world placement and safe distance are off")
-            return None, None
-        t = stamp_ns / NS_PER_S
+            return None, None, "no odometry"
         try:
             pose = self.poses.at(t, max_extrapolation=self._settings.max_odom_gap, extrapolate="hold")
         except CalibrationError as e:
             self._stats.drop("odom_gap")
-            self._log.warning("odom_gap", f"no ego pose at {t:.3f} s: {e}")
-            return None, None
-        return self.camera, pose
+            behind = t - span[1]
+            if self._gone(behind):
+                problem = (f"odometry silent for {self.odometry_silent_s():.1f} s (newest sample {behind:.2f} s "
+                           "before the frame): frames are processed uncalibrated at once, without odom_wait")
+            elif behind > 0:
+                problem = (f"odometry {behind:.2f} s behind the frame (beyond max_odom_gap "
+                           f"{self._settings.max_odom_gap} s after odom_wait)")
+            else:
+                problem = f"no ego pose at the frame's stamp ({e})"
+            self._log.warning("odom_gap", f"no ego pose at {t:.3f} s: {e}; {problem}")
+            return None, None, problem
+        if t > span[1] or t < span[0]:
+            edge = span[1] if t > span[1] else span[0]
+            return self.camera, pose, (f"pose extrapolated (the nearest odometry sample is {abs(t - edge):.2f} s "
+                                       "from the frame)")
+        return self.camera, pose, None
+
+    def odometry_silent_s(self) -> float:
+        """Seconds (``clock``) since the last odometry was taken; inf when none came."""
+        return float("inf") if self._odom_at is None else self._clock() - self._odom_at
+
+    def missing(self) -> str | None:
+        """What calibration still lacks before any frame told: ``no camera_info``, ``no odometry``, or None."""
+        if self.camera is None:
+            return "no camera_info" if self.calibration is None else "camera model invalid"
+        return None if len(self.poses) else "no odometry"
 
     def missing_first_inputs(self) -> bool:
         """No camera_info or no odometry has come yet."""
@@ -127,14 +181,24 @@ class CalibrationState:
 
     def odometry_behind(self, stamp_ns: int) -> bool:
         """The camera model is known and the newest odometry is older than ``stamp_ns`` (a frame of that stamp
-        would have its pose extrapolated)."""
+        would have its pose extrapolated), unless odometry is gone (see the module docstring): waiting for it
+        would only delay the frame."""
         span = self.poses.span
-        return self.camera is not None and span is not None and span[1] < stamp_ns / NS_PER_S
+        if self.camera is None or span is None:
+            return False
+        behind = stamp_ns / NS_PER_S - span[1]
+        return behind > 0 and not self._gone(behind)
+
+    def _gone(self, behind_s: float) -> bool:
+        """Odometry is gone for a frame ``behind_s`` after its newest sample (see the module docstring)."""
+        gap = self._settings.max_odom_gap
+        return behind_s > gap and self.odometry_silent_s() > gap
 
     @property
     def calibrated(self) -> bool:
-        """A camera model and odometry are there."""
-        return self.camera is not None and len(self.poses) > 0
+        """A camera model and odometry are there, and the last frame (if one came since they last came) was
+        calibrated."""
+        return self.camera is not None and len(self.poses) > 0 and self._last_applied is not False
 
     def _camera_model(self, calib: CameraCalibration) -> CameraModel | None:
         fx, _, cx, _, fy, cy, *_ = calib.k

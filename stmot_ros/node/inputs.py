@@ -5,10 +5,20 @@ The image and detections subscriptions hand over CDR bytes (``raw=True``); :clas
 dropped count and a throttled WARN instead of an exception. An image is decoded as soon as it arrives: upstream,
 the detector is still busy with it, so the decoding overlaps with the detector's work, and the message's bytes
 are let go at once.
+
+Overload: a message that waited in its subscription queue behind the node's work on earlier frames
+(:func:`queue_delay_s`, from the middleware's reception stamp) longer than ``max_queue_delay`` came faster than
+the node tracks. It
+is counted for its input rate and let go unread - its frame is dropped unprocessed, counted once (by its
+detection array) as ``dropped_overload`` with a throttled WARN - so that the node catches up with the stream
+at once (a late frame costs no decoding, no parsing of its boxes and no tracking) instead of tracking ever
+older frames. What happened to each message read goes into ``stats.images`` / ``stats.detections`` for the
+health rules: None, or why it was rejected (an array whose every box is invalid counts as rejected).
 """
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any, Callable, NamedTuple, TypeVar
 
 import numpy as np
@@ -18,11 +28,18 @@ from msg_adapters.errors import AdapterError
 from msg_adapters.images import compressed_image_to_bgr, image_to_bgr
 from msg_adapters.vision import DetectionRows
 from stmot_ros.core.detection import Detections
+from stmot_ros.node.params import NodeSettings
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.throttle import ThrottledLog
 
 T = TypeVar("T")
-ParsedDetections = tuple[DetectionRows, int]  # the valid rows of an array and how many were left out
+
+
+class ParsedDetections(NamedTuple):
+    """A detection array as read on arrival: its valid rows and how many boxes were left out."""
+
+    rows: DetectionRows
+    bad: int
 
 
 class DecodedImage(NamedTuple):
@@ -34,27 +51,65 @@ class DecodedImage(NamedTuple):
     decode_s: float
 
 
+def received_ns(info: Mapping[str, Any] | None) -> int:
+    """The middleware's reception time of a message (rclpy's message info ``received_timestamp``, system clock
+    ns); 0 when it gives none."""
+    return int(info.get("received_timestamp", 0)) if info else 0
+
+
+def queue_delay_s(info: Mapping[str, Any] | None, ready_ns: int, now_ns: int, busy_end_ns: int) -> float:
+    """Seconds a message waited in its subscription queue behind the node's work on frames: from its reception
+    by the middleware (rclpy's message info ``received_timestamp``, system clock ns) or from ``ready_ns`` (when
+    the node began taking messages) if later, to ``now_ns``; 0 when it came after the last frame's processing
+    ended (``busy_end_ns``: it did not wait behind a frame, whatever else delayed it - a start-up, a stalled
+    machine, a lockstep player that sends a frame once the last one is out) and when the middleware gives no
+    reception time."""
+    received = received_ns(info)
+    if received <= 0 or received >= busy_end_ns:
+        return 0.0
+    return max(0, now_ns - max(received, ready_ns)) / 1e9
+
+
+def too_late(queued_s: float, settings: NodeSettings) -> bool:
+    """Whether a message that waited ``queued_s`` (s) is let go unread, its frame dropped (overload)."""
+    return 0 < settings.max_queue_delay < queued_s
+
+
 class InputReader:
     """Reads and counts the image and detections messages; see the module docstring."""
 
-    def __init__(self, stats: NodeStats, log: ThrottledLog, clock: Callable[[], float] = time.monotonic) -> None:
-        """``clock``: monotonic s, for the input rates (``image``, ``detections``)."""
+    def __init__(self, stats: NodeStats, log: ThrottledLog, clock: Callable[[], float] = time.monotonic,
+                 settings: NodeSettings | None = None) -> None:
+        """``clock``: monotonic s, for the input rates (``image``, ``detections``); ``settings``: read for
+        ``max_queue_delay`` at each message."""
         self._stats, self._log, self._clock = stats, log, clock
+        self.settings = settings or NodeSettings()
 
     def _read(self, topic: str, read: Callable[[Any], T], raw: bytes, drop: str, what: str) -> T | None:
         """Count ``raw`` on ``topic`` and read it; None when AdapterError rejects it (dropped as ``drop``, WARN
-        "``what`` rejected: ...")."""
+        "``what`` rejected: ...", the reason in the topic's recent outcomes)."""
         self._stats.tick(topic, self._clock())
         try:
             return read(raw)
         except AdapterError as e:
             self._stats.drop(drop)
             self._log.warning(drop, f"{what} rejected: {e}")
+            (self._stats.images if topic == "image" else self._stats.detections).add(f"{what} rejected: {e}")
             return None
 
-    def image(self, raw: bytes, kind: str) -> tuple[int, DecodedImage] | None:
-        """(stamp ns, decoded image) of a serialized Image (``kind`` "raw") or CompressedImage ("compressed");
-        None when the bytes are not one. Pixels that do not decode are None (WARN "image skipped")."""
+    def _late(self, topic: str, queued_s: float) -> bool:
+        """True (the message counted for ``topic``'s rate, nothing else) when it waited too long (overload)."""
+        if not too_late(queued_s, self.settings):
+            return False
+        self._stats.tick(topic, self._clock())
+        return True
+
+    def image(self, raw: bytes, kind: str, queued_s: float = 0.0) -> tuple[int, DecodedImage] | None:
+        """(stamp ns, decoded image) of a serialized Image (``kind`` "raw") or CompressedImage ("compressed")
+        that waited ``queued_s`` in its queue; None when the bytes are not one, or it waited too long. Pixels
+        that do not decode are None (WARN "image skipped")."""
+        if self._late("image", queued_s):
+            return None  # its frame is counted with its detections
         t0 = time.perf_counter()
         compressed = kind == "compressed"
         msg = self._read("image", compressed_image_from_cdr if compressed else image_from_cdr, raw, "bad_image",
@@ -64,15 +119,36 @@ class InputReader:
         try:
             # bgr8 stays a view of the subscription's bytes, which are the node's own
             pixels = compressed_image_to_bgr(msg) if compressed else image_to_bgr(msg, copy=False)
+            self._stats.images.add(None)
         except AdapterError as e:
             self._log.warning("image", f"image skipped: {e}")
+            self._stats.images.add(f"image not decoded: {e}")
             pixels = None
         return msg.stamp_ns, DecodedImage(msg.frame_id, pixels, time.perf_counter() - t0)
 
-    def detections(self, raw: bytes) -> tuple[int, ParsedDetections] | None:
-        """(stamp ns, parsed rows) of a serialized Detection2DArray; None when the bytes are not one."""
+    def detections(self, raw: bytes, queued_s: float = 0.0,
+                   received_ns: int = 0) -> tuple[int, ParsedDetections] | None:
+        """(stamp ns, parsed rows) of a serialized Detection2DArray received at ``received_ns`` (system clock, 0:
+        unknown) that waited ``queued_s`` in its queue; None when the bytes are not one, or it waited too long
+        (its frame dropped: ``overload``, WARN). Its reception time (else its stamp) goes into
+        ``stats.period``."""
+        if received_ns > 0:
+            self._stats.period.add(received_ns)
+        if self._late("detections", queued_s):
+            self._stats.overload_drop()
+            self._log.warning("overload", f"overloaded: a frame waited {queued_s:.2f} s for the node "
+                              f"(max_queue_delay {self.settings.max_queue_delay} s): dropped unprocessed to keep "
+                              f"latency bounded ({self._stats.dropped['overload']} so far)")
+            return None
         parsed = self._read("detections", detection_rows_from_cdr, raw, "bad_detections", "detections message")
-        return None if parsed is None else (parsed[0].stamp_ns, parsed)
+        if parsed is None:
+            return None
+        rows, bad = parsed
+        if received_ns <= 0:
+            self._stats.period.add(rows.stamp_ns)
+        self._stats.detections.add(f"all {bad} boxes invalid (non-finite or non-positive)"
+                                   if bad and not len(rows.boxes) else None)
+        return rows.stamp_ns, ParsedDetections(rows, bad)
 
     def tracker_detections(self, parsed: ParsedDetections) -> Detections:
         """The tracker's input of a frame's detections; the boxes left out are counted (``bad_boxes``) and warned

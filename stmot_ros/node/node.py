@@ -1,243 +1,25 @@
-"""``stmot_node``: the rclpy node that wires the tracker's parts to topics, timers and parameters.
+"""``stmot_node`` / ``stmot node``: the process around the tracking node (:mod:`stmot_ros.node.tracker_node`).
 
-Subscribes (all names relative, remappable; the defaults are the topics ``stmot convert`` and ``stmot synth``
-write): ``camera/image_raw`` (sensor_msgs/Image) and ``<camera/image_raw>/compressed``
-(sensor_msgs/CompressedImage: the resolved image topic + ``/compressed``, as image_transport names it, so one
-remap moves both). With ``image_transport:=auto`` (default) both, until the first image arrives on one of them,
-which is kept; ``raw`` or ``compressed`` subscribe to that one only. ``detections``
-(vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry);
-``/tf_static`` (with ``camera_from_tf``). Publishes: ``tracks`` (vision_msgs/Detection2DArray), ``tracks/markers``
-(visualization_msgs/MarkerArray), ``tracks/image`` (sensor_msgs/Image, with ``publish_debug_image``) and
-``/diagnostics`` every ``diagnostics_period``.
+``-h`` / ``--help`` prints the topics and parameters (:mod:`stmot_ros.node.usage`) without importing rclpy, so
+no DDS participant is made. Otherwise :func:`main` runs the node until SIGINT or SIGTERM and exits 0: the
+signals only set a stop request (:func:`stmot_ros.runtime.stop_signals`; rclpy's own signal handlers are off),
+which is looked at between steps - after the imports, after ``rclpy.init``, after the node is made and between
+executor passes - so a signal at any moment ends the step under way (a frame being tracked, a publisher being
+created) and then the process, with the context still valid: the frames the output lag holds are published,
+the node destroyed, and nothing raises. The node refuses to start (one line, exit code 2) when a parameter is
+invalid or the installed message layouts are not the ones its CDR reader and encoder assume
+(:mod:`stmot_ros.node.layout_check`).
 
-The parts, each without DDS:
-
-* :class:`~stmot_ros.node.inputs.InputReader` - images and detections read from their bytes, images decoded;
-* :class:`~stmot_ros.node.calibration.CalibrationState` - camera_info + mount -> camera model, odometry -> poses;
-* :class:`~stmot_ros.node.assembler.FrameAssembler` - pairing, the odometry wait, restarts;
-* :class:`~stmot_ros.node.tracking.TrackingPipeline` - tracker and output lag;
-* :class:`~stmot_ros.node.publisher.TrackPublisher` - tracks, markers and debug image;
-* :mod:`~stmot_ros.node.health` and :class:`~stmot_ros.node.qos_check.GraphWatch` - the diagnostics.
-
-Callbacks run in one thread (single-threaded executor), so frames are processed in stamp order. Bad input never
-stops the node: it is counted, reported in /diagnostics and logged (throttled). The node refuses to start (one
-line, exit code 2) when a parameter is invalid or the installed message layouts are not the ones its CDR reader
-and encoder assume (:mod:`stmot_ros.node.layout_check`).
+Only the interpreter's own start, before :func:`main` runs, cannot be covered: a SIGTERM then ends the process
+as it ends any program that has not yet set a handler.
 """
 from __future__ import annotations
 
-import gc
 import sys
-import time
-from typing import Any, Sequence
+from typing import Sequence
 
-import rclpy
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-
-from msg_adapters.diagnostics import diagnostic_array
-from msg_adapters.errors import LayoutError
-from msg_adapters.factory import RclpyFactory
-from msg_adapters.images import COMPRESSED_IMAGE, IMAGE
-from msg_adapters.vision import DETECTION_ARRAY
-from stmot_ros.errors import ConfigError, StmotError
-from stmot_ros.node import params
-from stmot_ros.node.assembler import FrameAssembler
-from stmot_ros.node.calibration import CalibrationState
-from stmot_ros.node.health import diagnostic_values, status
-from stmot_ros.node.inputs import DecodedImage, InputReader, ParsedDetections
-from stmot_ros.node.layout_check import RawEndpoint, check_raw_endpoints
-from stmot_ros.node.publisher import TrackPublisher
-from stmot_ros.node.qos_check import GraphWatch, no_publisher_events, no_subscription_events
-from stmot_ros.node.stats import NodeStats
-from stmot_ros.node.throttle import ThrottledLog
-from stmot_ros.node.tracking import TrackingPipeline
-from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
-
-FLUSH_POLL_S = 0.05    # how often the output-lag flush timeout and the frames waiting are looked at (steady clock)
-QOS_CHECK_S = 1.0      # the graph is searched for incompatible peers at most this often (diagnostics)
-WAITING_SAY_S = 1.0    # with no input for this long after start-up, the node says what it waits for
-WARN_PERIOD_S = 5.0    # a warning of one kind is repeated at most this often
-IMAGE_TOPIC = "camera/image_raw"
-CAMERA_INFO_TOPIC = "camera/camera_info"
-
-
-class StmotNode(Node):
-    """The tracking node; see the module docstring."""
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__("stmot_node", **kwargs)
-        self.settings, config = params.declare(self)
-        s, log = self.settings, self.get_logger()
-        from diagnostic_msgs.msg import DiagnosticArray
-        from nav_msgs.msg import Odometry
-        from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-        from vision_msgs.msg import Detection2DArray
-        from visualization_msgs.msg import MarkerArray
-
-        out_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        self._graph = GraphWatch(self, self.resolve_topic_name("tracks"), QOS_CHECK_S)
-        self._pub_tracks = self._advertise(Detection2DArray, "tracks", out_qos)
-        self._pub_markers = self._advertise(MarkerArray, "tracks/markers", out_qos)
-        self._pub_image = self._advertise(Image, "tracks/image", qos_profile_sensor_data)
-        self._pub_diag = self._advertise(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
-
-        self.stats = NodeStats()
-        self._factory = RclpyFactory()
-        warn = ThrottledLog(log, WARN_PERIOD_S)
-        self._inputs = InputReader(self.stats, warn)
-        self._calibration = CalibrationState(s, self.stats, warn, log.info)
-        self._publisher = TrackPublisher(s, self._factory, self.stats, lambda: self.get_clock().now().nanoseconds,
-                                         lambda: self._calibration.odom_frame, self._pub_tracks.publish,
-                                         self._pub_markers.publish, self._pub_image.publish)
-        self._pipeline = TrackingPipeline(config, self._inputs, self._calibration, self.stats,
-                                          self._publisher.publish, lambda: self.settings.publish_debug_image)
-        self._assembler: FrameAssembler[DecodedImage, ParsedDetections] = FrameAssembler(
-            s, self._calibration, self.stats, self._pipeline.process, self._restart)
-
-        in_qos = QoSProfile(depth=max(10, s.sync_queue), reliability=ReliabilityPolicy.RELIABLE) if s.reliable \
-            else qos_profile_sensor_data
-        image_topic = self.resolve_topic_name(IMAGE_TOPIC)
-        self._transport: str | None = None if s.image_transport == "auto" else s.image_transport
-        self._image_subs: dict[str, Any] = {}
-        if s.image_transport in ("auto", "compressed"):
-            self._image_subs["compressed"] = self._subscribe(
-                CompressedImage, image_topic + "/compressed", lambda raw: self._on_image(raw, "compressed"), in_qos,
-                raw=True)
-        if s.image_transport in ("auto", "raw"):
-            self._image_subs["raw"] = self._subscribe(Image, image_topic, lambda raw: self._on_image(raw, "raw"),
-                                                      in_qos, raw=True)
-        self._det_sub = self._subscribe(Detection2DArray, "detections", self._on_detections, in_qos, raw=True)
-        self._subscribe(CameraInfo, CAMERA_INFO_TOPIC, self._on_camera_info, in_qos)
-        self._subscribe(Odometry, "odom", self._on_odom, in_qos)
-        if s.camera_from_tf:
-            from tf2_msgs.msg import TFMessage
-            latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self._subscribe(TFMessage, "/tf_static", self._calibration.tf_static, latched)
-        raw_endpoints = [RawEndpoint(sub.topic_name, COMPRESSED_IMAGE if kind == "compressed" else IMAGE, True)
-                         for kind, sub in self._image_subs.items()]
-        raw_endpoints += [RawEndpoint(self._det_sub.topic_name, DETECTION_ARRAY, True),
-                          RawEndpoint(self._pub_tracks.topic_name, DETECTION_ARRAY, False),
-                          RawEndpoint(self._pub_image.topic_name, IMAGE, False)]
-        for ep in check_raw_endpoints(self, raw_endpoints):  # raises LayoutError when a layout differs
-            log.warning(f"{ep.topic}: the middleware reports no type hash of {ep.typename}; its layout is unchecked")
-
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        # the waiting line first: with diagnostics_period = WAITING_SAY_S both timers fire in the same pass, in
-        # the order they were made, and what the node waits for is then said before what the graph shows
-        self._waiting_timer = self.create_timer(WAITING_SAY_S, self._say_waiting, clock=steady)
-        self.create_timer(s.diagnostics_period, self._diagnostics, clock=steady)
-        self.create_timer(min(FLUSH_POLL_S, max(s.odom_wait / 4, 0.005)), self._on_poll, clock=steady)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        log.info(f"tracking {self._image_topics()} + {self._det_sub.topic_name} -> {self._pub_tracks.topic_name} "
-                 f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s, preset {s.preset}, "
-                 f"output lag {config.output_lag} frames)")
-
-    # The endpoints have no QoS event handlers (each is walked by every executor pass); incompatible peers are
-    # looked up in the graph by the diagnostics instead (stmot_ros.node.qos_check).
-    def _subscribe(self, msg_type: Any, topic: str, callback: Any, qos: QoSProfile, raw: bool = False) -> Any:
-        sub = self.create_subscription(msg_type, topic, callback, qos, raw=raw,
-                                       event_callbacks=no_subscription_events())
-        self._graph.add(sub.topic_name, qos, subscribes=True)
-        return sub
-
-    def _advertise(self, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
-        pub = self.create_publisher(msg_type, topic, qos, event_callbacks=no_publisher_events())
-        self._graph.add(pub.topic_name, qos, subscribes=False)
-        return pub
-
-    def _image_topics(self) -> str:
-        """The image topic(s) subscribed, with their transport."""
-        return " or ".join(f"{sub.topic_name} ({kind})" for kind, sub in self._image_subs.items())
-
-    # ------------------------------------------------------------------ inputs
-    def _on_image(self, raw: bytes, kind: str) -> None:
-        if self._transport != kind and not self._choose_transport(kind):
-            return
-        got = self._inputs.image(raw, kind)
-        if got is not None:
-            self._assembler.add_image(*got)
-
-    def _choose_transport(self, kind: str) -> bool:
-        """With ``image_transport:=auto``: keep the transport of the first image (and unsubscribe the other);
-        False for an image of the other transport."""
-        if self._transport is None:
-            self._transport = kind
-            for other, sub in list(self._image_subs.items()):
-                if other != kind:
-                    self._graph.remove_subscription(sub.topic_name)
-                    self.destroy_subscription(sub)
-                    del self._image_subs[other]
-            self.get_logger().info(f"images on {self._image_subs[kind].topic_name} ({kind})")
-        return kind == self._transport
-
-    def _on_detections(self, raw: bytes) -> None:
-        got = self._inputs.detections(raw)
-        if got is not None:
-            self._assembler.add_detections(*got)
-
-    def _on_camera_info(self, msg: Any) -> None:
-        if self._calibration.camera_info(msg):
-            self._assembler.release()  # frames waiting for their first camera_info may go
-
-    def _on_odom(self, msg: Any) -> None:
-        if self._calibration.odometry(msg):
-            self._assembler.release()  # frames waiting for odometry after their stamp may go
-
-    # ------------------------------------------------------------------ timers, restarts, parameters
-    def _on_poll(self) -> None:
-        self._assembler.release()  # frames whose odom_wait is over
-        self._pipeline.flush_if_idle(self.settings.flush_timeout)
-
-    def _say_waiting(self) -> None:
-        """Once, a second after start-up: what the node still waits for, if nothing came."""
-        self._waiting_timer.cancel()
-        missing = [what for key, what in (("image", self._image_topics()), ("detections", self._det_sub.topic_name))
-                   if key not in self.stats.rates]
-        if missing:
-            self.get_logger().info(f"waiting for input on {' and '.join(missing)}")
-
-    def _restart(self, reason: str) -> None:
-        """The source restarted (the frames before it are processed): publish what is held back, start afresh."""
-        self._pipeline.reset()
-        self._calibration.poses.clear()
-        self._publisher.reset()
-        self.stats.resets += 1
-        self.get_logger().warning(reason)
-
-    def flush(self) -> None:
-        """Publish every frame held back by the output lag."""
-        self._pipeline.flush()
-
-    def _on_set_parameters(self, changed: list[Any]) -> SetParametersResult:
-        try:
-            settings, config, tracker_changes = params.apply_changes(self.settings, self._pipeline.config,
-                                                                     {p.name: p.value for p in changed})
-        except ConfigError as e:
-            return SetParametersResult(successful=False, reason=str(e))
-        self.settings = self._assembler.settings = self._calibration.settings = self._publisher.settings = settings
-        if config != self._pipeline.config:
-            self._pipeline.reconfigure(config)
-            self.get_logger().info(f"tracker reconfigured: {', '.join(tracker_changes)}")
-        return SetParametersResult(successful=True)
-
-    def _diagnostics(self) -> None:
-        now = time.monotonic()
-        graph = self._graph
-        graph.check()
-        values = diagnostic_values(self.stats, self._assembler.counters, now,
-                                   live_tracks=self._pipeline.confirmed_tracks(), output_lag=self._pipeline.lag,
-                                   waiting_frames=self._assembler.waiting, calibrated=self._calibration.calibrated,
-                                   qos_incompatible=len(graph.qos_lines),
-                                   tracks_publishers=len(graph.tracks_publishers))
-        level, message = status(values, self.settings, self.stats.frames, graph.qos_lines, graph.duplicate)
-        self._pub_diag.publish(diagnostic_array(self._factory, self.get_clock().now().nanoseconds,
-                                                "stmot_ros: tracker", self.get_fully_qualified_name(),
-                                                level, message, values))
+from stmot_ros.errors import StmotError
+from stmot_ros.runtime import StopRequest, stop_signals
 
 
 def default_dds_profile() -> None:
@@ -251,31 +33,65 @@ def default_dds_profile() -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``stmot_node`` / ``stmot node``: ROS arguments (``--ros-args ...``) are passed on."""
+    args = list(sys.argv if argv is None else ["stmot_node", *argv])
+    from stmot_ros.node.usage import help_text, wants_help
+    if wants_help(args[1:]):
+        sys.stdout.write(help_text())
+        return 0
+    with stop_signals() as stop:
+        return _run(args, stop)
+
+
+def _run(args: list[str], stop: StopRequest) -> int:
+    """Start-up, spin and shut down, each step only while no stop was requested."""
+    from stmot_ros.runtime import prefault_heap, reuse_large_buffers, single_threaded_blas
     default_dds_profile()
     single_threaded_blas()
     heap_reused = reuse_large_buffers()
-    args = list(sys.argv if argv is None else ["stmot_node", *argv])
-    rclpy.init(args=args)
+    import gc
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from msg_adapters.errors import LayoutError
+    from stmot_ros.errors import ConfigError
+    from stmot_ros.node.tracker_node import StmotNode
+    if stop:
+        return 0
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: StmotNode | None = None
+    executor = None
     try:
+        if stop:
+            return 0
         node = StmotNode()
-        if heap_reused and node.settings.prefault_mb:
+        if heap_reused and node.settings.prefault_mb and not stop:
             seconds = prefault_heap(node.settings.prefault_mb << 20)
             node.get_logger().debug(f"prefaulted {node.settings.prefault_mb} MB of heap in {seconds:.2f} s")
         # everything made at start-up (modules, message classes, the node) lives as long as the process: out of
         # the cyclic collector, whose full passes over it would stall a frame
         gc.collect()
         gc.freeze()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.start()
+        while not stop and rclpy.ok():
+            executor.spin_once()  # returns at least every poll period of the node (its timer)
+        if stop:
+            node.get_logger().info(f"{stop.signal}: stopping")
     except (ConfigError, LayoutError) as e:
         print(f"stmot_node: error: {e}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:
             if rclpy.ok():  # a clean stop: publish what the output lag still holds
                 node.flush()
+            if executor is not None:
+                executor.remove_node(node)
+                executor.shutdown()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -4,14 +4,22 @@ Descriptions and ranges come from one table: :data:`stmot_ros.core.config.FIELD_
 :data:`NODE_SPECS` here. Float parameters are declared with dynamic typing so that ``-p x:=30`` (an integer on
 the command line) is accepted and converted; ranges are then enforced by the validating callback (rclpy only
 checks ``floating_point_range`` for double values).
+
+Who may change what at runtime (:func:`read_only`): the start-up-only parameters (:data:`STARTUP_ONLY`) never;
+of the others only :data:`RUNTIME_TUNABLE` (what is drawn and how health is judged) by default. Every other
+parameter decides what is tracked, eliminated or reported - each tracker field can suppress tracks (e.g.
+``min_confidence``, ``nms_iou``, ``match_threshold``, ``min_hits``), and so can the calibration (``calibrate``,
+the mount, the odometry bounds: the safe distance), the pairing, the overload bound and the label
+(``class_id``) - so any peer on the domain could switch the safety logic off through ``set_parameters``. Those
+are declared read-only (rclpy refuses the change, ``ros2 param describe`` shows it) unless the node is started
+with ``allow_runtime_changes:=true``. rclpy is imported only when parameters are declared, so that the help
+(:mod:`stmot_ros.node.usage`) needs none of ROS.
 """
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, fields
 from typing import Any
-
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from stmot_ros.core.config import (FIELD_SPECS, PRESETS, FieldSpec, TrackerConfig, from_mapping, preset,
                                    to_mapping)
@@ -36,12 +44,14 @@ class NodeSettings:
     odom_buffer: float = 10.0
     max_odom_gap: float = 0.5
     odom_wait: float = 0.1
+    max_queue_delay: float = 0.5
     publish_markers: bool = True
     publish_debug_image: bool = False
     diagnostics_period: float = 1.0
     max_processing_ms: float = 50.0
     flush_timeout: float = 0.5
     prefault_mb: int = PREFAULT_DEFAULT_MB
+    allow_runtime_changes: bool = False
 
 
 NODE_SPECS: dict[str, FieldSpec] = {
@@ -69,9 +79,13 @@ NODE_SPECS: dict[str, FieldSpec] = {
                            "at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, "
                            "and the first frames for the first camera_info and odometry (once in vain: not "
                            "again); 0 never waits.", 0.0, 5.0),
+    "max_queue_delay": FieldSpec("Overload bound: a frame whose image or detections waited longer than this (s) in "
+                                 "the subscription queue (the node busy with earlier frames) is dropped unprocessed "
+                                 "and counted (dropped_overload), so that latency stays bounded; 0: never dropped.",
+                                 0.0, 60.0),
     "publish_markers": FieldSpec("Publish tracks/markers (MarkerArray in the odom frame) when calibrated."),
     "publish_debug_image": FieldSpec("Publish tracks/image, the input image annotated with the tracks."),
-    "diagnostics_period": FieldSpec("Period of /diagnostics (s).", 0.05, 60.0),
+    "diagnostics_period": FieldSpec("Period of /diagnostics (s) (start-up only).", 0.05, 60.0),
     "max_processing_ms": FieldSpec("Per-frame processing time (p99) above which diagnostics report WARN (ms).",
                                    0.1, 10000.0),
     "flush_timeout": FieldSpec("With output_lag > 0: seconds without a new frame after which the frames held back "
@@ -79,16 +93,30 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "prefault_mb": FieldSpec("Heap memory (MB) written once at start-up and kept, so that the first large images "
                              "do not wait for fresh memory pages; 0: off (start-up only).", 0,
                              PREFAULT_MAX_BYTES >> 20),
+    "allow_runtime_changes": FieldSpec("Let set_parameters change the parameters that decide what is tracked, "
+                                       "eliminated and reported (calibration, safe distance, confidence, NMS, every "
+                                       "tracker field...) while the node runs; each change is logged (start-up "
+                                       "only)."),
 }
 
 IMAGE_TRANSPORTS = ("auto", "raw", "compressed")
-STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf", "prefault_mb"})
+STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf", "prefault_mb",
+                          "diagnostics_period", "allow_runtime_changes"})
+RUNTIME_TUNABLE = frozenset({"publish_markers", "publish_debug_image", "max_processing_ms", "flush_timeout"})
 _NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
 _TRACKER_FIELDS = {f.name: f for f in fields(TrackerConfig)}
 
 
-def _descriptor(name: str, spec: FieldSpec, kind: type) -> ParameterDescriptor:
-    desc = ParameterDescriptor(name=name, description=spec.description, read_only=name in STARTUP_ONLY)
+def read_only(name: str, allow_runtime_changes: bool) -> bool:
+    """Whether parameter ``name`` refuses runtime changes (see the module docstring)."""
+    return name in STARTUP_ONLY or not (allow_runtime_changes or name in RUNTIME_TUNABLE)
+
+
+def _descriptor(name: str, spec: FieldSpec, kind: type, allow_runtime_changes: bool) -> Any:
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    desc = ParameterDescriptor(name=name, description=spec.description,
+                               read_only=read_only(name, allow_runtime_changes))
     low = -1e300 if spec.low is None else spec.low
     high = 1e300 if spec.high is None else spec.high
     if kind is float:
@@ -108,16 +136,21 @@ def declare(node: Any) -> tuple[NodeSettings, TrackerConfig]:
     """
     settings_defaults = dataclasses.asdict(NodeSettings())
     values: dict[str, Any] = {}
-    for name, default in settings_defaults.items():
-        kind = type(default)
-        node.declare_parameter(name, default, _descriptor(name, NODE_SPECS[name], kind))
+    # allow_runtime_changes first: it decides which of the others are read-only
+    for name in ["allow_runtime_changes", *settings_defaults]:
+        if name in values:
+            continue
+        default = settings_defaults[name]
+        allowed = values.get("allow_runtime_changes") is True
+        node.declare_parameter(name, default, _descriptor(name, NODE_SPECS[name], type(default), allowed))
         values[name] = node.get_parameter(name).value
     settings = node_settings(values)
     base = to_mapping(preset(settings.preset))
     tracker_values: dict[str, Any] = {}
     for name, default in base.items():
         kind = type(_TRACKER_FIELDS[name].default)
-        node.declare_parameter(name, default, _descriptor(name, FIELD_SPECS[name], kind))
+        node.declare_parameter(name, default, _descriptor(name, FIELD_SPECS[name], kind,
+                                                          settings.allow_runtime_changes))
         tracker_values[name] = node.get_parameter(name).value
     return settings, from_mapping(tracker_values, source="parameters")
 

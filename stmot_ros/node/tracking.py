@@ -91,8 +91,7 @@ class TrackingPipeline:
         for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs, self.live_ids)
         self._last_frame = self._clock()
-        self._stats.frames += 1
-        self._stats.processing_ms.add(1000.0 * (time.perf_counter() - t0 + image.decode_s))
+        self._stats.processed(1000.0 * (time.perf_counter() - t0 + image.decode_s))
 
     def live_ids(self) -> set[int]:
         """Ids of the tracks alive in the tracker or held back by the output lag."""

@@ -43,14 +43,15 @@ def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
 
 
 @contextmanager
-def node_process(claim: DomainClaim, ros_args: Sequence[str], log: Path,
-                 command: Sequence[str] | None = None) -> Iterator[subprocess.Popen]:
+def node_process(claim: DomainClaim, ros_args: Sequence[str], log: Path, command: Sequence[str] | None = None,
+                 env: dict[str, str] | None = None) -> Iterator[subprocess.Popen]:
     """Start the node (``command``, default ``python -m stmot_ros.node.node``) with ``--ros-args ros_args``
-    (nothing when empty), output to ``log``; stops it with :func:`stop_process` on exit."""
+    (nothing when empty), output to ``log``, in ``env`` (default ``claim.env()``; pass one made from it); stops
+    it with :func:`stop_process` on exit."""
     cmd = [*(command or [sys.executable, "-m", "stmot_ros.node.node"]),
            *(["--ros-args", *ros_args] if ros_args else [])]
     with open(log, "wb") as out:
-        proc = subprocess.Popen(cmd, env=claim.env(), stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(cmd, env=env or claim.env(), stdout=out, stderr=subprocess.STDOUT)
         try:
             yield proc
         finally:

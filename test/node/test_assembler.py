@@ -19,7 +19,7 @@ class Run:
         self.clock, self.stats = FakeClock(), NodeStats()
         self.calibration = calibration or FakeCalibration()
         self.frames: list[tuple[int, str, str]] = []
-        self.restarts: list[str] = []
+        self.restarts: list[tuple[str, int]] = []
         self.events: list[str] = []  # image names and restart reasons, in the order they were handed over
         self.a: FrameAssembler[str, str] = FrameAssembler(
             NodeSettings(**settings), self.calibration, self.stats, self._frame, self._restart, self.clock)
@@ -28,8 +28,8 @@ class Run:
         self.frames.append((stamp, image, dets))
         self.events.append(image)
 
-    def _restart(self, reason: str) -> None:
-        self.restarts.append(reason)
+    def _restart(self, reason: str, stamp_ns: int) -> None:
+        self.restarts.append((reason, stamp_ns))
         self.events.append(reason)
 
     def frame(self, k: int, period_ms: int = 40) -> None:
@@ -105,6 +105,7 @@ def test_time_going_back_restarts_after_the_frames_waiting() -> None:
     run.frame(0)  # 4.08 s before the last frame processed (102)
     assert run.events[3] == "i103" and run.events[4].startswith("time went backwards (4.08 s): the source restarted")
     assert run.events[5:] == ["i0"] and run.a.counters.late == 0   # the new stream pairs afresh
+    assert run.restarts[0][1] == T0                                 # with the new stream's first stamp
     run.frame(1)
     assert run.events[-1] == "i1" and len(run.restarts) == 1
 
@@ -122,3 +123,4 @@ def test_stragglers_of_the_old_stream_are_dropped_for_a_while() -> None:
     run.clock.t += RESTART_GRACE_S + 0.01                     # the grace period is over: a jump forward is new
     run.frame(104)
     assert run.stamps()[-1] == 104 and len(run.restarts) == 1
+

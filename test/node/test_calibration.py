@@ -95,3 +95,55 @@ def test_mount_from_tf_static_and_from_parameters() -> None:
     state.settings = dataclasses.replace(state.settings, calibrate=False)
     warned = len(logger.lines["warning"])
     assert state.inputs(T0) == (None, None) and len(logger.lines["warning"]) == warned  # off: nothing warned
+
+
+def test_each_frames_calibration_outcome_names_what_is_missing() -> None:
+    state, stats, _, clock = _state(max_odom_gap=0.5)
+    state.inputs(T0)
+    assert stats.calibration.last_problem == "no camera_info" and state.missing() == "no camera_info"
+    state.camera_info(camera_info(f, T0, "camera", CALIB))
+    state.inputs(T0)
+    assert stats.calibration.last_problem == "no odometry" and state.missing() == "no odometry"
+    state.odometry(_odom(T0))
+    state.odometry(_odom(T0 + NS // 10))
+    assert state.missing() is None and state.calibrated
+    state.inputs(T0 + NS // 20)
+    assert stats.calibration.failed == 2 and stats.calibration._items[-1] is None  # interpolated
+    state.inputs(T0 + NS // 5)  # 0.1 s after the newest sample: held, applied but extrapolated
+    assert stats.calibration.last_problem == ("pose extrapolated (the nearest odometry sample is 0.10 s from the "
+                                              "frame)")
+    assert state.calibrated
+    clock.t += 3.0  # odometry stopped: 3 s later a frame 2 s after the newest sample
+    assert state.inputs(T0 + 2 * NS) == (None, None)
+    assert stats.calibration.last_problem == ("odometry silent for 3.0 s (newest sample 1.90 s before the frame): "
+                                              "frames are processed uncalibrated at once, without odom_wait")
+    assert not state.calibrated  # the last frame was not calibrated: reported so
+    assert state.odometry_silent_s() == 3.0
+
+
+def test_frames_do_not_wait_for_odometry_that_is_gone_and_wait_again_when_it_returns() -> None:
+    state, stats, _, clock = _state(max_odom_gap=0.5)
+    state.camera_info(camera_info(f, T0, "camera", CALIB))
+    state.odometry(_odom(T0))
+    assert state.odometry_behind(T0 + NS // 10)          # 0.1 s behind: the sample after the frame may come
+    assert state.odometry_behind(T0 + 6 * NS // 10)      # 0.6 s behind, but it came just now: lagging, waited for
+    clock.t += 0.6
+    assert not state.odometry_behind(T0 + 6 * NS // 10)  # 0.6 s behind and silent for 0.6 s: gone, no wait
+    assert state.odometry_behind(T0 + 4 * NS // 10)      # within max_odom_gap of the newest sample: waited for
+    state.odometry(_odom(T0 + NS))                       # it returns
+    assert state.odometry_behind(T0 + 16 * NS // 10)
+    state.inputs(T0 + 2 * NS)                            # lagging 1 s behind the frame, not silent: said so
+    assert stats.calibration.last_problem == "odometry 1.00 s behind the frame (beyond max_odom_gap 0.5 s after odom_wait)"
+
+
+def test_a_restart_keeps_the_odometry_of_the_new_stream() -> None:
+    state, _, _, _ = _state()
+    state.camera_info(camera_info(f, T0, "camera", CALIB))
+    for k in range(5):
+        state.odometry(_odom(T0 + 10 * NS + k * NS // 10))
+    state.odometry(_odom(T0))        # the looped source's first odometry, before its first frame
+    state.restart(T0 + NS // 100, 0.5)
+    assert state.poses.span == (T0 / NS, T0 / NS) and state.inputs(T0)[1] is not None
+    state.odometry(_odom(T0 + 30 * NS))  # odometry far ahead of the frame the source restarts with:
+    state.restart(T0, 0.5)               # it belongs to the stream before the restart
+    assert not len(state.poses)

@@ -5,7 +5,8 @@ import cv2
 import numpy as np
 
 from msg_adapters.cdr import Detection2DArrayEncoder, bgr8_image_cdr, compressed_image_cdr
-from stmot_ros.node.inputs import InputReader
+from stmot_ros.node.inputs import InputReader, queue_delay_s
+from stmot_ros.node.params import NodeSettings
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.throttle import ThrottledLog
 from test.node.fakes import FakeClock, FakeLogger
@@ -60,3 +61,58 @@ def test_detections_and_their_bad_boxes() -> None:
     assert reader.detections(raw[:-3]) is None and stats.dropped["bad_detections"] == 1
     assert logger.lines["warning"][-1].startswith("detections message rejected: Detection2DArray: ")
     assert len(stats.rates["detections"]._times) == 3
+
+
+def test_outcomes_of_each_message_for_the_health_rules() -> None:
+    reader, stats, _ = _reader()
+    img = np.zeros((4, 4, 3), np.uint8)
+    reader.image(b"".join(bytes(p) for p in bgr8_image_cdr(STAMP, "cam", img)), "raw")
+    reader.image(b"\x00\x01\x00\x00" + bytes(7), "raw")
+    reader.image(b"".join(compressed_image_cdr(STAMP, "cam", b"not a jpeg", "jpeg")), "compressed")
+    assert len(stats.images) == 3 and stats.images.failed == 2
+    assert stats.images.last_problem.startswith("image not decoded: CompressedImage")  # type: ignore[union-attr]
+    enc = Detection2DArrayEncoder("cam", "car")
+    reader.detections(enc.encode(STAMP, np.zeros((0, 4)), [], validate=True))  # empty: fine
+    reader.detections(enc.encode(STAMP, np.array([[1.0, 2.0, 0.0, 4.0], [np.nan, 1.0, 1.0, 1.0]]), [1.0, 1.0],
+                                 validate=False))
+    assert stats.detections.failed == 1
+    assert stats.detections.last_problem == "all 2 boxes invalid (non-finite or non-positive)"
+
+
+def test_a_frame_that_waited_too_long_is_let_go_unread_and_counted_once() -> None:
+    stats, logger, clock = NodeStats(), FakeLogger(), FakeClock()
+    reader = InputReader(stats, ThrottledLog(logger, clock=clock), clock, NodeSettings(max_queue_delay=0.5))
+    raw = b"".join(bytes(p) for p in bgr8_image_cdr(STAMP, "cam", np.zeros((4, 4, 3), np.uint8)))
+    dets = Detection2DArrayEncoder("cam", "car").encode(STAMP, [[1.0, 2.0, 3.0, 4.0]], [0.5])
+    assert reader.image(raw, "raw", queued_s=0.4) is not None and reader.detections(dets, queued_s=0.4) is not None
+    assert reader.image(raw, "raw", queued_s=0.6) is None    # came while the node was busy: not decoded
+    assert reader.detections(b"not even read", queued_s=0.7) is None  # nor parsed
+    assert stats.dropped == {"overload": 1} and stats.recent_overload_drops == 1
+    assert len(stats.rates["image"]._times) == 2 and len(stats.rates["detections"]._times) == 2  # still counted
+    assert len(stats.images) == 1 and len(stats.detections) == 1  # not rejections
+    assert logger.lines["warning"] == ["overloaded: a frame waited 0.70 s for the node (max_queue_delay 0.5 s): "
+                                       "dropped unprocessed to keep latency bounded (1 so far)"]
+    never = InputReader(stats, ThrottledLog(logger, clock=clock), clock, NodeSettings(max_queue_delay=0.0))
+    assert never.detections(dets, queued_s=30.0) is not None  # 0: never let go
+
+
+def test_queue_delay_behind_frames_from_the_reception_stamp() -> None:
+    now, ms = 10_000_000_000, 1_000_000
+    info = {"received_timestamp": now - 300 * ms}
+    assert queue_delay_s(info, 0, now, now - 10 * ms) == 0.3              # a frame was processed meanwhile
+    assert queue_delay_s(info, now - 100 * ms, now, now - 10 * ms) == 0.1  # received during the start-up
+    assert queue_delay_s(info, 0, now, now - 400 * ms) == 0.0  # came after the last frame: waited for no frame
+    assert queue_delay_s(info, 0, now, 0) == 0.0               # no frame yet (start-up, a stalled machine)
+    assert queue_delay_s({"received_timestamp": 0}, 0, now, now) == 0.0 and queue_delay_s(None, 0, now, now) == 0.0
+
+
+def test_the_period_of_the_arrays_from_their_reception_else_their_stamps() -> None:
+    reader, stats, _ = _reader()
+    enc = Detection2DArrayEncoder("cam", "car")
+    for k in range(4):  # stamps 40 ms apart, received 20 ms apart (a replay at rate 2)
+        reader.detections(enc.encode(STAMP + k * 40_000_000, np.zeros((0, 4)), []), received_ns=k * 20_000_000 + 1)
+    assert stats.period.seconds() == 0.02
+    reader, stats, _ = _reader()
+    for k in range(4):
+        reader.detections(enc.encode(STAMP + k * 40_000_000, np.zeros((0, 4)), []))
+    assert stats.period.seconds() == 0.04

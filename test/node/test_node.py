@@ -1,7 +1,11 @@
-"""The tracking node in its own process over real DDS: tracking, parameters, diagnostics, bad input."""
+"""The tracking node in its own process over real DDS: tracking, parameters, diagnostics, bad input, clean exits
+on SIGINT/SIGTERM at any moment, and the vehicle Fast DDS profile."""
 from __future__ import annotations
 
+import signal
+import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,8 +16,10 @@ from test.ros_env import claim_domain
 
 pytest.importorskip("vision_msgs.msg")
 
+# max_queue_delay 0: the tests publish bursts far faster than a camera, on a machine shared with other tests, and
+# need every frame tracked; the overload drop is tested in test_tracker_node.py
 BASE_ARGS = ["-p", "reliable:=true", "-p", "calibrate:=false", "-p", "diagnostics_period:=0.2",
-             "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
+             "-p", "max_queue_delay:=0.0", "-r", "detections:=/detections", "-r", "tracks:=/tracks"]
 T0 = 1_700_000_000 * NS
 PERIOD = NS // 25
 
@@ -55,7 +61,8 @@ def test_parameters_from_yaml_and_command_line(tmp_path: Path) -> None:
 
 
 def test_runtime_parameter_change_takes_effect_and_bad_values_are_rejected(tmp_path: Path) -> None:
-    with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
+    args = [*BASE_ARGS, "-p", "allow_runtime_changes:=true"]  # class_id and max_age are read-only otherwise
+    with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
         h.wait_ready()
         results = h.set_parameters({"nms_iou": 3.0})
         assert not results[0].successful and "nms_iou" in results[0].reason
@@ -72,20 +79,24 @@ def test_runtime_parameter_change_takes_effect_and_bad_values_are_rejected(tmp_p
 def test_diagnostics_count_unpaired_detections(tmp_path: Path) -> None:
     with claim_domain() as claim, node_process(claim, BASE_ARGS, tmp_path / "node.log"), harness(claim) as h:
         h.wait_ready()
-        _run_frames(h, range(5))
+        for k in range(5):  # one frame at a time: not faster than the node tracks (that would be overload)
+            _run_frames(h, range(k, k + 1))
         for k in range(5, 8):   # detections whose images never come
             _, boxes = scene_frame(k)
             h.publish_frame(T0 + k * PERIOD, None, boxes)
-        _run_frames(h, range(8, 10))
+        for k in range(8, 10):
+            _run_frames(h, range(k, k + 1))
 
-        def counted() -> bool:
-            from msg_adapters.diagnostics import diagnostic_values
-            return any(diagnostic_values(d)[2].get("unpaired_detections") == "3" for d in h.diagnostics)
-        h.spin_until(counted, what="diagnostics reporting 3 unpaired detections")
         from msg_adapters.diagnostics import diagnostic_values
-        level, message, values = diagnostic_values(h.diagnostics[-1])
-        assert level == 1 and message.startswith("3 unpaired message(s)")
-        assert int(values["frames"]) == 7 and values["qos_incompatible"] == "0"  # compatible peers: none reported
+
+        def counted() -> bool:  # the diagnostics after frame 9: 7 frames, 3 unpaired detections
+            return any(diagnostic_values(d)[2].get("unpaired_detections") == "3" and
+                       diagnostic_values(d)[2].get("frames") == "7" for d in h.diagnostics)
+        h.spin_until(counted, what="diagnostics reporting 7 frames and 3 unpaired detections")
+        level, message, values = next(diagnostic_values(d) for d in h.diagnostics
+                                      if diagnostic_values(d)[2].get("frames") == "7")
+        assert level == 1 and message.startswith("3 unpaired message(s): stamps of image and detections differ")
+        assert values["qos_incompatible"] == "0"  # compatible peers: none reported
 
 
 def test_bad_input_never_kills_the_node(tmp_path: Path) -> None:
@@ -168,7 +179,8 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
     from msg_adapters.geometry import odometry
     from visualization_msgs.msg import MarkerArray
     args = ["-p", "calibrate:=true", "-p", "camera_height:=1.5", "-p", "camera_pitch:=0.0",
-            "-p", "safe_distance:=50.0", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2",
+            "-p", "safe_distance:=50.0", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2", "-p",
+            "max_queue_delay:=0.0",
             "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "odom:=/odom",
             "-r", "tracks/markers:=/markers"]
     calib = CameraCalibration(320, 240, (160.0, 0.0, 160.0, 0.0, 160.0, 120.0, 0.0, 0.0, 1.0))
@@ -220,7 +232,8 @@ def test_calibration_places_tracks_and_applies_the_safe_distance(tmp_path: Path,
 
 
 CALIB_ARGS = ["-p", "calibrate:=true", "-p", "preset:=online", "-p", "reliable:=true", "-p", "diagnostics_period:=0.2",
-              "-r", "detections:=/detections", "-r", "tracks:=/tracks", "-r", "odom:=/odom"]
+              "-p", "max_queue_delay:=0.0", "-r", "detections:=/detections", "-r", "tracks:=/tracks",
+              "-r", "odom:=/odom"]
 
 
 def _diag(h, key: str, value: str) -> bool:  # type: ignore[no-untyped-def]
@@ -355,3 +368,85 @@ def test_debug_image_shows_the_tracks(tmp_path: Path) -> None:
                               d.bbox.size_y / 2, d.bbox.size_x, d.bbox.size_y)) for d in rows]
         assert len(drawn) == 2 and msg.header.frame_id == "camera" and msg.encoding == "bgr8"
         assert np.array_equal(image_to_bgr(msg), draw_tracks(img, drawn))
+
+
+def _handles_sigterm(pid: int) -> bool:
+    """The process has set a SIGTERM handler (Linux: the SigCgt mask of /proc/PID/status): its main() runs."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+def _wait_for(predicate: Any, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.005)
+
+
+@pytest.mark.parametrize("moment", ["start-up", "in the graph", "matched", "under load"])
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_at_any_moment_ends_the_node_with_exit_0_and_no_traceback(tmp_path: Path, signame: str,
+                                                                                moment: str) -> None:
+    """start-up: as soon as the process handles SIGTERM (its first statement), i.e. while it imports and starts
+    rclpy; in the graph: once the node is seen in the ROS graph, i.e. while it declares its parameters and makes
+    its publishers and subscriptions; matched: once its subscriptions have matched the harness; under load: while
+    a burst of frames with many detections is being tracked. It used to die with ``RCLError: publisher's
+    context is invalid`` (exit 1) or be killed by SIGTERM before rclpy was up."""
+    from msg_adapters.images import bgr8_image
+    from msg_adapters.vision import detection_array
+    sig = getattr(signal, signame)
+    log = tmp_path / "node.log"
+    with claim_domain() as claim, node_process(claim, BASE_ARGS, log) as proc:
+        if moment == "start-up":
+            _wait_for(lambda: proc.poll() is not None or _handles_sigterm(proc.pid), 30, "the SIGTERM handler")
+            proc.send_signal(sig)
+        else:
+            with harness(claim) as h:
+                if moment == "in the graph":
+                    h.spin_until(lambda: "stmot_node" in h.node.get_node_names(), 30, "the node in the graph")
+                else:
+                    h.wait_ready()
+                if moment == "under load":
+                    rng = np.random.default_rng(5)
+                    for k in range(40):
+                        img, _ = scene_frame(k)
+                        boxes = np.column_stack([rng.uniform(0, 280, (200, 2)), np.full((200, 2), 24.0)])
+                        h.pub_image.publish(bgr8_image(h.f, T0 + k * PERIOD, "camera", img))
+                        h.pub_dets.publish(detection_array(h.f, T0 + k * PERIOD, "camera", boxes,
+                                                           rng.uniform(0, 100, 200).tolist()))
+                    h.spin_until(lambda: bool(h.tracks), what="the first tracks of the burst")
+                proc.send_signal(sig)
+                proc.wait(timeout=30)
+        proc.wait(timeout=30)
+    text = log.read_text()
+    assert proc.returncode == 0, text
+    assert "Traceback" not in text and "RCLError" not in text, text
+    if moment == "under load":
+        assert f"{signame}: stopping" in text
+
+
+def test_the_vehicle_profile_parses_and_the_node_runs_with_it(tmp_path: Path) -> None:
+    """config/fastdds_vehicle.xml: the UDP transport held to an interface allowlist (loopback and a placeholder
+    vehicle address); the node tracks over it on this host."""
+    import xml.etree.ElementTree as ET
+    profile = Path(__file__).resolve().parents[2] / "config" / "fastdds_vehicle.xml"
+    ns = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(profile).getroot()
+    udp = [t for t in root.iterfind(".//d:transport_descriptor", ns) if t.findtext("d:type", namespaces=ns) == "UDPv4"]
+    assert len(udp) == 1
+    allowed = [a.text for a in udp[0].iterfind("d:interfaceWhiteList/d:address", ns)]
+    assert allowed[0] == "127.0.0.1" and len(allowed) == 2
+    used = [t.text for t in root.iterfind(".//d:participant//d:userTransports/d:transport_id", ns)]
+    assert udp[0].findtext("d:transport_id", namespaces=ns) in used
+    assert root.findtext(".//d:participant//d:useBuiltinTransports", namespaces=ns) == "false"
+    with claim_domain() as claim:
+        env = claim.env()
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+        with node_process(claim, BASE_ARGS, tmp_path / "node.log", env=env), harness(claim) as h:
+            h.wait_ready()
+            _run_frames(h, range(6))
+    log = (tmp_path / "node.log").read_text()
+    assert "Traceback" not in log and "Error" not in log, log

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from stmot_ros.core.config import preset, to_mapping
+from stmot_ros.core.config import FIELD_SPECS, preset, to_mapping
 from stmot_ros.errors import ConfigError
-from stmot_ros.node.params import NODE_SPECS, NodeSettings, apply_changes
+from stmot_ros.node.params import (NODE_SPECS, RUNTIME_TUNABLE, STARTUP_ONLY, NodeSettings, apply_changes,
+                                  read_only)
 
 SHIPPED = Path(__file__).resolve().parents[2] / "config" / "stmot.yaml"
 
@@ -35,3 +36,14 @@ def test_changes_are_validated_and_split() -> None:
                        ({"class_id": "car\x00"}, "class_id.*NUL"), ({"nms_iou": 3.0}, "nms_iou")):
         with pytest.raises(ConfigError, match=match):
             apply_changes(settings, config, bad)
+
+
+def test_what_decides_the_tracks_is_read_only_unless_allowed() -> None:
+    safety = ["calibrate", "safe_distance", "min_confidence", "nms_iou", "class_id", "camera_height", "max_odom_gap",
+              "match_threshold", "min_hits", "max_queue_delay", "sync_slop"]
+    assert all(read_only(n, allow_runtime_changes=False) for n in safety)
+    assert not any(read_only(n, allow_runtime_changes=True) for n in safety)
+    assert all(read_only(n, allow_runtime_changes=True) for n in STARTUP_ONLY)
+    assert "allow_runtime_changes" in STARTUP_ONLY and not NodeSettings().allow_runtime_changes
+    assert all(read_only(n, False) for n in FIELD_SPECS)  # every tracker field can suppress tracks
+    assert not any(read_only(n, False) for n in RUNTIME_TUNABLE) and RUNTIME_TUNABLE <= set(NODE_SPECS)

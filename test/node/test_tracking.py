@@ -8,7 +8,7 @@ import numpy as np
 from msg_adapters.vision import DetectionRows
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections
-from stmot_ros.node.inputs import DecodedImage
+from stmot_ros.node.inputs import DecodedImage, ParsedDetections
 from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.tracking import FrameMeta, TrackingPipeline
 from test.node.fakes import FakeClock
@@ -25,7 +25,7 @@ class Inputs:
     def __init__(self) -> None:
         self.asked: list[int] = []
 
-    def tracker_detections(self, parsed: tuple[DetectionRows, int]) -> Detections:
+    def tracker_detections(self, parsed: ParsedDetections) -> Detections:
         return Detections(parsed[0].boxes, parsed[0].scores)
 
     def inputs(self, stamp_ns: int) -> tuple[None, None]:
@@ -46,7 +46,7 @@ class Run:
         img, boxes = scene_frame(k)
         stamp = T0 + k * PERIOD
         rows = DetectionRows(stamp, "camera", boxes, np.full(len(boxes), 50.0), ("",) * 2, ("",) * 2)
-        self.p.process(stamp, DecodedImage("camera", img if pixels else None, 0.001), (rows, 0))
+        self.p.process(stamp, DecodedImage("camera", img if pixels else None, 0.001), ParsedDetections(rows, 0))
         self.clock.t += 0.04
 
     def stamps(self) -> list[int]:
