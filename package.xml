@@ -33,7 +33,7 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <!-- Also imported at run time, from PyPI (no rosdep key used here; see install_requires in setup.py):
-       rosbags (>=0.11), mcap (>=1.2), threadpoolctl, trackeval (stmot eval only) -->
+       rosbags (>=0.11), mcap (>=1.6), threadpoolctl, trackeval (stmot eval only) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -34,7 +34,7 @@ setup(
         "matplotlib>=3.8",
         "tqdm>=4.66",
         "rosbags>=0.11",         # typestore (definitions, RIHS01 hashes), bag readers, the recorder's Writer
-        "mcap>=1.2",             # stmot_ros/bags/writer.py writes the MCAP files with its Writer
+        "mcap>=1.6",             # stmot_ros/bags/writer.py writes the MCAP files with its Writer (flush: 1.6)
         "threadpoolctl>=3.1",    # stmot_ros/runtime.py: both entry points run BLAS single-threaded
         # stmot_ros/evaluation.py (stmot eval). Its metadata also asks for the GUI build of OpenCV (opencv-python),
         # which clashes with the headless one over cv2: scripts/setup.sh installs it with --no-deps.

@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -40,6 +38,7 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from test.node.harness import stop_process  # noqa: E402
 from test.ros_env import DomainClaim, claim_domain, ros_environ  # noqa: E402
 
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
@@ -157,18 +156,6 @@ def start_node(claim: DomainClaim, ros_args: list[str], log: Path) -> subprocess
                             env=claim.env(), stdout=out, stderr=subprocess.STDOUT)
 
 
-def stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
-    """SIGINT, then SIGKILL after ``timeout`` s; returns the exit code."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
-
-
 def rss_figures(samples: list[dict[str, Any]], key: str, warmup_s: float) -> dict[str, float | None]:
     values = [(s["t_s"], s[key]) for s in samples if s[key] is not None]
     if not values:
@@ -226,7 +213,7 @@ def main() -> int:
                 if now >= end or node.poll() is not None or player.poll() is not None:
                     break
                 time.sleep(min(args.sample, max(0.0, end - now)))  # the sampling period (a benchmark, not a test)
-            player_rc = stop(player)
+            player_rc = stop_process(player, 30.0)
             player_err.close()
             received_before_stop = monitor.tracks
             # the last frames' tracks: until /tracks is quiet for a second (bounded)
@@ -236,7 +223,7 @@ def main() -> int:
                 time.sleep(0.05)
                 if monitor.tracks != last:
                     last, since = monitor.tracks, time.monotonic()
-            node_rc = stop(node)
+            node_rc = stop_process(node, 30.0)
         finally:
             if player is not None and player.poll() is None:
                 player.kill()

@@ -2,9 +2,9 @@
 the middle of ``stmot replay --lockstep --record``.
 
 A killed process says no goodbye: its DDS participant stays in the graph until its lease expires (Fast DDS:
-20 s), longer than the lockstep timeout (10 s), which used to be all the player said, while the recording was
-finalised as if complete. Now the player notices that the node neither sends output nor answers a parameter
-request, stops with one line naming the topic, the node and the frame, and marks the recording incomplete.
+20 s), longer than the lockstep timeout (10 s). The player notices that the node neither sends output nor
+answers a parameter request, stops with one line naming the topic, the node and the frame (not a lockstep
+timeout), and marks the recording incomplete.
 """
 from __future__ import annotations
 

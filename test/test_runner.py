@@ -103,6 +103,14 @@ def test_save_run_writes_atomically_with_the_umask(tmp_path: Path) -> None:
     assert sorted(p.name for p in out.iterdir()) == ["Tiny.txt"]  # no temporary file left
 
 
+def test_save_run_removes_an_incomplete_marker_of_earlier_results(tmp_path: Path) -> None:
+    """``export --allow-incomplete`` left ``Tiny.txt.incomplete``; whole results written over it drop it, so that
+    ``stmot eval`` does not refuse them."""
+    (tmp_path / "Tiny.txt.incomplete").write_text("{}\n")
+    save_run(run_of([(1, 1, 0, 0, 5, 5, 1.0)]), tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Tiny.txt"]
+
+
 def test_output_that_is_a_file(tmp_path: Path) -> None:
     target = tmp_path / "results.txt"
     target.write_text("keep\n")

@@ -154,9 +154,10 @@ def export_topic(bag: Path | str, topic: str, out: Path | str, *, frame_rate: fl
     rows, count, clock, remap, info = read_recording_rows(bag, topic, allow_incomplete=allow_incomplete,
                                                           frame_rate=frame_rate, start_ns=start_ns,
                                                           tolerance=tolerance)
-    write_rows(out, rows)
+    # the marker before the rows, its removal after them: a failure in between leaves results taken as incomplete
     if info is not None:
         write_sidecar(out, info)
-    else:
+    write_rows(out, rows)
+    if info is None:
         remove_sidecar(out)
     return ExportResult(topic, Path(out), count, len(rows), clock, remap, info)

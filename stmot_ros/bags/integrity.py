@@ -100,10 +100,19 @@ def _parse(path: Path, pos: int, op: int, body: bytes) -> Any:
     return rec
 
 
+@dataclass(frozen=True)
+class _Unreadable:
+    """A message index whose length framing is sound but whose contents do not parse (``damage`` says why)."""
+
+    damage: Damage
+
+
 def _records(f: IO[bytes], path: Path, size: int, start: int, *, until_footer: bool = True,
-             crc: list[int] | None = None) -> Iterator[tuple[int, int, Any, bytes]]:
+             crc: list[int] | None = None, lenient_indexes: bool = False) -> Iterator[tuple[int, int, Any, bytes]]:
     """(offset, opcode, record, raw bytes) of the top-level records from ``start`` up to the Footer (included).
-    ``crc`` (a one-element list) accumulates the CRC32 of the bytes before each record's start."""
+    ``crc`` (a one-element list) accumulates the CRC32 of the bytes before each record's start. With
+    ``lenient_indexes`` a message index that does not parse comes as :class:`_Unreadable` (readers rebuild
+    indexes; the records after it are still framed) instead of raising."""
     pos = start
     f.seek(pos)
     while True:
@@ -117,7 +126,12 @@ def _records(f: IO[bytes], path: Path, size: int, start: int, *, until_footer: b
             raise Damage(path, pos, f"{_name(op)} record of {length} bytes runs past the end of the file "
                                     f"({size} bytes): truncated or corrupted")
         body = f.read(length)
-        rec = _parse(path, pos, op, body)
+        try:
+            rec: Any = _parse(path, pos, op, body)
+        except Damage as d:
+            if not (lenient_indexes and op == Opcode.MESSAGE_INDEX):
+                raise
+            rec = _Unreadable(d)
         raw = head + body
         yield pos, op, rec, raw
         if crc is not None:
@@ -276,7 +290,7 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
     in_chunk: dict[int, list[int]] | None = None  # the last whole chunk: channel id -> its log times
     with f:
         try:
-            for pos, op, rec, raw in _records(f, path, size, len(MAGIC), crc=crc):
+            for pos, op, rec, raw in _records(f, path, size, len(MAGIC), crc=crc, lenient_indexes=keep_going):
                 result.records += 1
                 if isinstance(rec, Chunk):
                     if in_summary:
@@ -299,11 +313,18 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
                         _take(result, r, on_message, path, pos)
                         if isinstance(r, Message) and in_chunk is not None:
                             in_chunk.setdefault(r.channel_id, []).append(r.log_time)
-                elif isinstance(rec, MessageIndex):
-                    if in_chunk is not None and sorted(t for t, _ in rec.records) != \
+                elif isinstance(rec, (MessageIndex, _Unreadable)):
+                    bad = rec.damage if isinstance(rec, _Unreadable) else None
+                    if bad is None and in_chunk is not None and sorted(t for t, _ in rec.records) != \
                             sorted(in_chunk.get(rec.channel_id, [])):
-                        raise Damage(path, pos, f"message index of channel {rec.channel_id} does not match the "
+                        bad = Damage(path, pos, f"message index of channel {rec.channel_id} does not match the "
                                                 f"messages of the chunk before it")
+                    if bad is not None:
+                        if not keep_going:  # an index is only a help to readers, which rebuild it
+                            raise bad
+                        result.damage = result.damage or bad
+                        result.skipped.append(bad)
+                        result.skipped_bytes += len(raw)
                 elif isinstance(rec, (Schema, Channel, Message)):
                     _take(result, rec, on_message, path, pos)
                 elif isinstance(rec, Header):

@@ -50,6 +50,7 @@ class ReindexResult:
     skipped_chunks: int = 0
     lost_topics: list[str] = field(default_factory=list)  # in the old metadata.yaml, no message recovered
     complete: bool = True
+    original: Path | None = None  # where the damaged source was kept (None: replaced or removed)
 
     @property
     def messages(self) -> int:
@@ -62,9 +63,11 @@ class ReindexResult:
         out += [f"  {topic}: {n}" for topic, n in sorted(self.counts.items())]
         out += [f"  {topic}: 0 (no message recovered; left out)" for topic in self.lost_topics]
         if self.skipped_chunks:
-            out.append(f"  {self.skipped_chunks} damaged chunk(s) skipped")
+            out.append(f"  {self.skipped_chunks} damaged chunk(s) or message index(es) skipped")
         if not self.complete:
             out.append("  marked incomplete (custom_data stmot.complete: \"false\")")
+        if self.original is not None:
+            out.append(f"  the damaged original is kept at {self.original}")
         return out
 
 
@@ -210,10 +213,16 @@ def reindex(bag: Path | str, out: Path | str | None = None) -> ReindexResult:
     meta = bag_metadata(mcap_name, topics, start_ns=copy.t_min if any_msg else 0,
                         duration_ns=copy.t_max - copy.t_min if any_msg else 0, custom_data=custom,
                         ros_distro=str(old.get("ros_distro") or "jazzy"))
+    # records skipped in the middle of the file may be worth another tool's try: the source is not deleted then
+    keep = None
+    if found.skipped and in_place:
+        keep = mcap_file.with_name(f"{mcap_file.name}.orig-{secrets.token_hex(2)}")
+    elif found.skipped and hidden is not None and out is None:
+        keep = hidden
     try:
         write_metadata_yaml(work, meta)
-        _put_in_place(work, target, mcap_name, in_place)
-        if hidden is not None and out is None:
+        _put_in_place(work, target, mcap_name, in_place, keep if in_place else None)
+        if hidden is not None and out is None and not found.skipped:
             shutil.rmtree(hidden)
     except OSError as e:
         raise BagError(f"{target}: cannot move the recovered bag into place: {e}; it is at {work}") from None
@@ -222,17 +231,19 @@ def reindex(bag: Path | str, out: Path | str | None = None) -> ReindexResult:
             and t["topic_metadata"].get("name") not in copy.counts]
     dropped = 0 if found.damage is None else found.skipped_bytes + (0 if found.footer else found.size - found.data_end)
     return ReindexResult(target, mcap_file, dict(copy.counts), found.size, dropped, damage,
-                         len(found.skipped), lost, custom.get("stmot.complete", "true") != "false")
+                         len(found.skipped), lost, custom.get("stmot.complete", "true") != "false", keep)
 
 
-def _put_in_place(work: Path, target: Path, mcap_name: str, in_place: bool) -> None:
+def _put_in_place(work: Path, target: Path, mcap_name: str, in_place: bool, keep: Path | None) -> None:
     """Move the finished ``work`` folder to ``target``; in place, its .mcap and metadata.yaml replace the old
-    ones (the other files of the folder stay)."""
+    ones (the other files of the folder stay), the old .mcap first renamed to ``keep`` when given."""
     if not in_place:
         if target.exists():
             target.rmdir()  # an empty folder (checked by _source)
         os.rename(work, target)
         return
+    if keep is not None:
+        os.rename(target / mcap_name, keep)
     os.replace(work / mcap_name, target / mcap_name)
     os.replace(work / "metadata.yaml", target / "metadata.yaml")
     work.rmdir()

@@ -53,6 +53,7 @@ from mcap.writer import CompressionType, Writer
 from rosbags.interfaces import Qos
 
 from stmot_ros.bags.errors import BagError
+from stmot_ros.textfile import write_text_atomic
 
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
@@ -130,10 +131,9 @@ def bag_metadata(mcap_name: str, topics: Sequence[Mapping[str, Any]], *, start_n
 
 
 def write_metadata_yaml(folder: Path, metadata: Mapping[str, Any]) -> None:
-    """Write ``folder/metadata.yaml`` atomically (a temporary file renamed over it)."""
-    tmp = folder / ".metadata.yaml.tmp"
-    tmp.write_text(_yaml({"rosbag2_bagfile_information": dict(metadata)}), encoding="utf-8")
-    os.replace(tmp, folder / "metadata.yaml")
+    """Write ``folder/metadata.yaml`` atomically (a temporary file renamed over it; OutputError when it fails)."""
+    write_text_atomic(folder / "metadata.yaml", _yaml({"rosbag2_bagfile_information": dict(metadata)}),
+                      "metadata")
 
 
 def qos_yaml(profiles: Sequence[Qos]) -> list[dict[str, Any]]:

@@ -17,6 +17,7 @@ def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
     """Track the sequences of ``root`` (``--sequences``, default all) and write ``OUT/<seq>.txt`` KITTI results."""
     from tqdm import tqdm
 
+    from stmot_ros.bags.completeness import remove_sidecar
     from stmot_ros.kitti.dataset import find_kitti_sequences
     from stmot_ros.kitti.results import write_kitti_results
     from stmot_ros.kitti.tracking import track_kitti_sequence
@@ -29,6 +30,7 @@ def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
         with tqdm(total=3 * seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
             tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _c, _k: bar.update())
         write_kitti_results(path, tracks)
+        remove_sidecar(path)  # whole results: an incomplete marker of earlier ones does not apply
         summary.append((seq.name, seq.num_frames, len(tracks.frames), str(path)))
     print_table(["sequence", "frames", "boxes", "output"], summary)
     return 0

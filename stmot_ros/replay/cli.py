@@ -183,7 +183,7 @@ def _run(args: argparse.Namespace, in_main: bool) -> int:
             prefault_heap(args.prefault_mb << 20)
         report = play(args.bag, options, stop=stop)
     except ReplayError as exc:
-        if not received:
+        if not received or str(exc).startswith("record:"):  # a recording that failed is an error, stop or not
             raise
         say(f"interrupted by {signal.Signals(received[0]).name}: {exc}")  # the user's stop ended a wait in error
         return 0

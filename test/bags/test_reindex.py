@@ -124,3 +124,23 @@ def test_reindex_errors(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     (zero / "z.mcap").write_bytes(b"")
     assert main(["reindex", str(zero)]) == 2
     assert "empty file" in capsys.readouterr().err
+
+
+def test_a_damaged_message_index_loses_no_message(tmp_path: Path) -> None:
+    """An index is only a help to readers: one that does not match its chunk is skipped, every message of the
+    chunks after it is kept, and the damaged source is not deleted."""
+    import struct
+
+    hidden, _ = killed_writer(tmp_path, "rec", 40, 10)
+    file = hidden / "rec" / "rec.mcap"
+    first = scan(file).chunk_offsets[0]
+    with file.open("rb") as f:
+        f.seek(first + 1)
+        (length,) = struct.unpack("<Q", f.read(8))
+    index = first + 9 + length                   # the message index record after the first chunk
+    flip_bytes(file, index + 9 + 2 + 4 + 1, 1)   # inside its first log time
+    res = reindex(hidden, tmp_path / "out")
+    assert res.messages == 40 and res.skipped_chunks == 1 and not res.complete
+    assert read_strings(tmp_path / "out") == [f"hello {i}" for i in range(40)]
+    assert res.original is None and hidden.exists()  # reindexed elsewhere with -o: the source stays anyway
+    assert scan(file).damage is not None and "message index" in scan(file).damage.reason

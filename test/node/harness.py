@@ -31,8 +31,9 @@ def scene_frame(k: int, rng_seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return img, boxes
 
 
-def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
-    """End ``proc`` as Ctrl-C would (SIGINT), killing it when it is still there after ``timeout`` s."""
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int:
+    """End ``proc`` as Ctrl-C would (SIGINT), killing it when it is still there after ``timeout`` s; its exit
+    code."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
@@ -40,6 +41,7 @@ def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    return proc.returncode
 
 
 @contextmanager

@@ -393,8 +393,8 @@ def test_a_stop_signal_at_any_moment_ends_the_node_with_exit_0_and_no_traceback(
     """start-up: as soon as the process handles SIGTERM (its first statement), i.e. while it imports and starts
     rclpy; in the graph: once the node is seen in the ROS graph, i.e. while it declares its parameters and makes
     its publishers and subscriptions; matched: once its subscriptions have matched the harness; under load: while
-    a burst of frames with many detections is being tracked. It used to die with ``RCLError: publisher's
-    context is invalid`` (exit 1) or be killed by SIGTERM before rclpy was up."""
+    a burst of frames with many detections is being tracked. Each ends with exit 0 and no traceback (not
+    ``RCLError: publisher's context is invalid``, not killed by SIGTERM before rclpy is up)."""
     from msg_adapters.images import bgr8_image
     from msg_adapters.vision import detection_array
     sig = getattr(signal, signame)

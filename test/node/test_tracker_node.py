@@ -193,8 +193,8 @@ def test_allow_runtime_changes_opens_them_and_each_change_is_logged(tmp_path: Pa
 
 def test_the_first_frame_after_a_loop_keeps_its_calibration(tmp_path: Path) -> None:
     """A looped bag: the new stream's odometry comes before its first frame. The restart (time went backwards)
-    used to clear it with the old stream's poses, so that frame waited odom_wait for odometry and went
-    uncalibrated ("no odometry received"); now only the poses of the stream before the restart go."""
+    drops only the poses of the stream before it, so that frame is calibrated at once instead of waiting
+    odom_wait and going uncalibrated ("no odometry received")."""
     from msg_adapters.camera import CameraCalibration, camera_info
     from msg_adapters.geometry import odometry
     calib = CameraCalibration(320, 240, (160.0, 0.0, 160.0, 0.0, 160.0, 120.0, 0.0, 0.0, 1.0))

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from stmot_ros.replay import PlayOptions, play
+from stmot_ros.replay.graph import PING_TIMEOUT_S
 from test.replay.bags import DETS, IMAGE, T0, TF_STAND_IN, TF_STATIC, BagInfo
 from test.replay.helpers import counter_args, node, replay
 from test.ros_env import DomainClaim, rclpy_context, ros_domain  # noqa: F401
@@ -319,7 +320,8 @@ def test_lockstep_names_the_output_node_that_is_gone(bag100: BagInfo, domain: Do
     err = player.stderr
     assert "Traceback" not in err, err
     line = next(x for x in err.splitlines() if x.startswith(GONE))
-    why = "it left the ROS graph" if how == "exits" else "and no answer to a parameter request within 2 s"
+    why = ("it left the ROS graph" if how == "exits"
+               else f"and no answer to a parameter request within {PING_TIMEOUT_S:g} s")
     assert " of 100 (" in line and why in line, line
     assert f"; the recording {rec} is kept, marked incomplete (" in line and "within 60.0 s" not in err, line
     custom = recording(rec)

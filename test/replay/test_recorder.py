@@ -239,7 +239,7 @@ def partial_count(folder: Path) -> int:
 def test_kill_9_leaves_a_recording_that_reindex_recovers(bag100: BagInfo, domain: DomainClaim,
                                                           tmp_path: Path) -> None:
     """SIGKILL of ``stmot replay --record`` mid-stream: the hidden folder holds every message flushed (at most
-    FLUSH_INTERVAL after it arrived), and ``stmot reindex`` makes a valid bag of them. (Before: a 0-byte .mcap.)"""
+    FLUSH_INTERVAL after it arrived), and ``stmot reindex`` makes a valid bag of them."""
     from stmot_ros.cli import main
     from test.replay.helpers import until
 
