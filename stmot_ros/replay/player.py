@@ -4,81 +4,15 @@ and ROS 1 bags (:func:`stmot_ros.replay.bag.open_reader`).
     report = play(Path("bags/TUD-Campus"), PlayOptions(rate=0, wait_for_subscribers=1))
     print(report.summary())
 
-Every topic of the bag (or ``topics``) is published with its recorded type and QoS (see
-:mod:`stmot_ros.replay.qos`; ``/tf_static`` transient local), under its ``remap`` name. The serialized CDR bytes
-of the bag are published as they are (``Publisher.publish(bytes)``, rclpy's raw publish): nothing is
-deserialized.
-
-**Timing.** Messages go out in log-time order. With ``rate > 0`` the gaps between log times are kept, divided
-by ``rate``. With ``rate == 0`` they go out as fast as the subscribers take them: every publisher is made
-reliable (with a history of at least ``window``), and after every ``window`` messages on a topic the player
-waits until all matched subscriptions acknowledged them (``wait_for_all_acked``), so no more than ``window``
-messages per topic are ever in flight. An acknowledged message sits in the subscriber's DDS queue: it is lost
-only if the subscriber's own history (keep last N) overflows before its callback takes it, i.e. a subscriber
-with depth >= 2 * window that keeps up with its input loses nothing. A slower pipeline should use lockstep.
-Subscribers acknowledge when the writer announces its data (a heartbeat): the SHM profile
-(``config/fastdds_shm.xml``) sets a 5 ms heartbeat period; with Fast DDS's default of 3 s a window of small
-messages can wait that long (the player warns once when an acknowledgement takes over a second).
-
-**Lockstep** (``lockstep=True``): a *frame* is every message whose header stamp equals the stamp of a
-``lockstep_topic`` message (default ``/camera/image_raw`` or ``/camera/image_raw/compressed``, whichever the
-bag has). Before the first message of a frame goes out, the player waits until a message with the header
-stamp of each earlier frame but the ``lockstep_ahead`` newest has arrived on ``lockstep_output`` (default
-``/tracks``; ``lockstep_ahead=None``, the default, reads it from the ``output_lag`` parameter of the node that
-publishes the output, 0 when it has none), at most
-``lockstep_timeout`` s per frame (then :class:`ReplayError` naming the stamp, frame and topics). Publishers are
-reliable as for ``rate == 0``. A frame's messages skip the acknowledgement window (its output confirms them;
-the history holds the ``lockstep_ahead + 1`` frames in flight); messages without a header, or with a stamp of no
-frame, go out in order through the window, without waiting for outputs. ``lockstep_ahead`` must be at least the
-node's output lag (5 in its default preset; fewer stalls each frame until the node's flush timeout); one more
-keeps the next frame queued at the node while it works on the current one (pipelined, still lossless and in
-order). With ``rate > 0`` the timing is kept too, and a wait pauses the playback clock. The outputs are taken by
-the main thread itself, on a node of its own (:class:`~stmot_ros.replay.lockstep.OutputWaiter`); a recording of
-the output topic is waited for until it holds every output the lockstep saw.
-
-**Clock.** With ``clock_hz``, ``/clock`` (rosgraph_msgs/Clock, best effort, keep last 1 as ``ros2 bag play``)
-carries the playback time (the bag's log time): at ``clock_hz`` when ``rate > 0`` (also when the playback
-is behind schedule), and before each message with a new log time when ``rate == 0``.
-
-**Matching.** Before publishing anything the player waits, at most ``wait_timeout`` s (then an error naming the
-topics), for the subscriptions that matter, never a fixed time:
-
-* the *consumers* of the playback, the nodes that publish the lockstep output or a recorded topic, are found in
-  the graph; the player waits until each played topic that one of them subscribes to has a matched
-  subscription (the lockstep node not subscribing to the frame topic, or no consumer subscribing to any played
-  topic, is an error naming the topics it lacks and those it subscribes to);
-* with ``wait_topics`` (published names), until each of them has ``max(1, wait_for_subscribers)``;
-* otherwise, with ``wait_for_subscribers=N``, until each played topic that some node subscribes to has N
-  (topics nobody subscribes to, such as ``/ground_truth``, are not waited for).
-
-A wait of more than a second says once, on stderr, what it waits for (:class:`~stmot_ros.replay.notices.WaitNotice`).
-These waits are in :mod:`stmot_ros.replay.matching`, the pacing and /clock in :mod:`stmot_ros.replay.pacing`, the
-frame bookkeeping in :mod:`stmot_ros.replay.lockstep`; :class:`PlayOptions` and :class:`PlayReport` are defined in
-:mod:`stmot_ros.replay.options` and :mod:`stmot_ros.replay.report`.
-
-**Recording.** With ``record``, a :class:`~stmot_ros.replay.recorder.Recorder` on the same node records
-``record_topics`` (default: the lockstep output, ``/tracks``) from before the first message until
-``record_idle`` s after the last one (or the end of the lockstep), and always closes the bag, also when the
-playback is stopped (``stop`` event, SIGINT in the CLI) or fails. The player first waits (stop-aware, at most
-``wait_timeout``) for a publisher of each recorded topic; a stop before one appeared records nothing. The
-recording's ``custom_data`` carries the played bag's frame clock and sequence (``stmot.frame_rate``,
-``stmot.start_time_ns``, ``stmot.sequence``, ``stmot.source_bag``), so that ``stmot export`` of it needs no
-options, and whether the playback finished: a playback that did not (stopped, an error, the producer gone, the
-lockstep outputs not all recorded) marks it incomplete (``Recorder.mark_incomplete``: ``stmot.complete:
-"false"``, the reason, the frames expected and played), which ``stmot export`` and ``stmot eval`` refuse
-unless told otherwise.
-
-**Frames.** The report counts frames of the *frame topic*: the lockstep topic, or without lockstep the topic
-lockstep would choose (``/camera/image_raw[/compressed]``), when the bag has it. Played frames are those whose
-output arrived (lockstep) or that were published; ``frames_expected`` is the frames of the passes begun.
-
-**Producers gone.** The nodes the playback depends on, the publisher of the lockstep output and those of the
-recorded topics, are watched while the player waits for an output or an acknowledgement and between messages
-(:class:`~stmot_ros.replay.graph.ProducerWatch`, every 0.25 s): a node that left the graph, or one that sent
-no output for a second and then did not answer a parameter request within two (a killed process stays in the
-graph until its DDS lease expires), ends the playback with the error "the publisher of /tracks (node
-/stmot_node) is gone after frame K of N (why)". Without lockstep, the recording's producers get one last such
-look after the recorded topics went quiet.
+The bag's serialized CDR bytes are published as they are, with the recorded types and QoS, in log-time order:
+at ``rate`` times the recorded pace, as fast as the subscribers acknowledge (``rate == 0``), or in lockstep with
+the node's output (a frame waits for the outputs of the frames more than ``lockstep_ahead`` before it). The
+rules (the acknowledgement window, what a frame is, ``/clock``, which subscriptions are waited for, recording,
+frames counted, producers watched) are in ``docs/replay.md`` ("The player's rules"); this module runs them:
+the pacing and ``/clock`` are in :mod:`stmot_ros.replay.pacing`, the frame bookkeeping in
+:mod:`stmot_ros.replay.lockstep`, the waits on the graph in :mod:`stmot_ros.replay.matching` and
+:mod:`stmot_ros.replay.graph`, :class:`PlayOptions` and :class:`PlayReport` in :mod:`stmot_ros.replay.options`
+and :mod:`stmot_ros.replay.report`.
 """
 from __future__ import annotations
 
