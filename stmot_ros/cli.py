@@ -12,6 +12,11 @@
     stmot node --ros-args ...                         # the tracking node (stmot_node)
     stmot synth -o bags/NAME [--preset clean] [--seed N] [--duration S] [...]   # synthetic driving bag
 
+This module is the entry point: the parser (:func:`build_parser`), the small helpers the commands share, and
+the error handling of :func:`main`. The commands themselves are in :mod:`stmot_ros.commands`: ``tracking``
+(track, eval, bench), ``bags`` (convert, export, info, reindex) and ``generate`` (synth, demo); replay's in
+:mod:`stmot_ros.replay.cli`, the node's in :mod:`stmot_ros.node.node`.
+
 Options whose default belongs to a library dataclass (:func:`_option`) take it from there; result tables are
 printed with tabulate (:func:`_print_table`).
 """
@@ -143,219 +148,11 @@ def default_mot15() -> Path:
     raise StmotError("no MOT15 data found: pass a path or set STMOT_MOT15")
 
 
-def cmd_track(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from stmot_ros.mot15 import DEFAULT_FRAME_RATE, MOTSequence, find_sequences
-    from stmot_ros.runner import prepare_output, results_path, save_run, track_sequence
-    cfg = _config(args)
-    kitti = _kitti_root(args.paths)
-    if kitti is not None:
-        from stmot_ros.kitti.commands import track_kitti
-        return track_kitti(kitti, args, cfg, _print_table)
-    _no_kitti_options(args, "track")
-    paths = find_sequences(args.paths)
-    prepare_output(args.output)  # a bad -o fails before any tracking
-    summary = []
-    bad_images = 0
-
-    def on_bad_image(frame: int, reason: str) -> None:
-        tqdm.write(f"stmot track: warning: frame {frame}: {reason}; tracked without image features",
-                   file=sys.stderr)
-
-    for path in paths:
-        seq = MOTSequence.open(path, **_given(args, default_frame_rate="frame_rate"))
-        if seq.info.frame_rate_assumed:
-            print(f"stmot track: warning: {path / 'seqinfo.ini'} is missing: size and length from the images, "
-                  f"frame rate assumed {DEFAULT_FRAME_RATE:g} Hz (--frame-rate sets it)", file=sys.stderr)
-        results_path(args.output, seq.info.name)  # a folder in the way fails before tracking
-        with tqdm(total=len(seq.frames()), desc=seq.info.name, unit="frame", disable=args.quiet,
-                  leave=False) as bar:
-            run = track_sequence(seq, cfg, on_frame=lambda _f: bar.update(),
-                                 skip_bad_images=args.skip_bad_images, on_bad_image=on_bad_image)
-        out = save_run(run, args.output)
-        bad_images += len(run.bad_images)
-        summary.append((run.name, run.frames, len(run.rows), run.fps, str(out)))
-    _print_table(["sequence", "frames", "boxes", "tracker fps", "output"], summary)
-    if bad_images:
-        print(f"stmot track: {bad_images} truncated or corrupt image(s) tracked without image features "
-              "(--skip-bad-images)", file=sys.stderr)
-    return 0
-
-
-def _kitti_root(paths: Sequence[Path]) -> Path | None:
-    """The KITTI tracking folder when ``paths`` is one (``label_02/``, ``calib/``, ...), else None."""
-    from stmot_ros.kitti.dataset import is_kitti_root
-    return paths[0] if len(paths) == 1 and is_kitti_root(paths[0]) else None
-
-
-def _no_kitti_options(args: argparse.Namespace, command: str) -> None:
-    for name in ("sequences", "detector", "image_size"):
-        if getattr(args, name, None) is not None:
-            raise StmotError(f"--{name.replace('_', '-')} applies to a KITTI tracking folder only "
-                             f"(label_02/, calib/, ...), not to the MOTChallenge path(s) given to {command}")
-
-
 def _add_kitti_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("a KITTI tracking folder (label_02/, calib/, poses/, det/<detector>/<Class>/)")
     g.add_argument("--sequences", nargs="+", metavar="SEQ", help="these sequences, e.g. 0000 0004 (default: all)")
     g.add_argument("--detector", help="the det/ subfolder to read (default: the only one present)")
     g.add_argument("--image-size", type=_size, help="image size WIDTHxHEIGHT (default: KITTI's, by sequence)")
-
-
-def cmd_eval(args: argparse.Namespace) -> int:
-    from stmot_ros.evaluation import evaluate_folders
-    kitti = _kitti_root(args.gt)
-    if kitti is not None:
-        from stmot_ros.kitti.commands import eval_kitti
-        report = eval_kitti(kitti, args)
-        print(report.table())
-        _write_json(args.json, report.to_json())
-        return 0
-    _no_kitti_options(args, "eval")
-    report = evaluate_folders(args.gt, args.results, allow_incomplete=args.allow_incomplete)
-    for text in report.warnings:
-        print(f"stmot eval: warning: {text}", file=sys.stderr)
-    print(report.table())
-    _write_json(args.json, report.to_json())
-    return 0
-
-
-def cmd_bench(args: argparse.Namespace) -> int:
-    from stmot_ros.core.tracker import STAGES
-    from stmot_ros.mot15 import MOTSequence, find_sequences
-    from stmot_ros.runner import bench_sequence
-    cfg = _config(args)
-    paths = args.paths or [default_mot15()]
-    results = {}
-    rows = []
-    for path in find_sequences(paths):
-        seq = MOTSequence.open(path)
-        res = bench_sequence(seq, cfg, repeats=args.repeats)
-        results[seq.info.name] = res.to_json()
-        rows.append([seq.info.name, f"{seq.info.width}x{seq.info.height}", res.fps, res.fps_config,
-                     res.fps_no_features, *(res.stages_ms[s] for s in STAGES)])
-    _print_table(["sequence", "size", "fps all features", "fps config", "fps no features",
-                  *(f"{s} ms" for s in STAGES)], rows, floatfmt=[".1f"] * 5 + [".2f"] * len(STAGES))
-    _write_json(args.json, results)
-    return 0
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    from stmot_ros.demo import DemoOptions, run_demo
-    run_demo(DemoOptions(video=not args.no_video, mot15=args.mot15,
-                         **_given(args, out="output", duration="duration", size="size", seed="seed")))
-    return 0
-
-
-def _convert_options(args: argparse.Namespace):
-    from stmot_ros.bags import ConvertOptions, parse_start_time
-    start = {} if args.start_time is None else {"start_ns": parse_start_time(args.start_time)}
-    return ConvertOptions(
-        raw=args.raw, camera_file=args.camera, odom_csv=args.odom, skip_bad_frames=args.skip_bad_frames,
-        skip_bad_images=args.skip_bad_images, overwrite=args.overwrite, verify_images=args.verify_images,
-        fsync=args.fsync, **start,
-        **_given(args, hfov_deg="hfov", class_id="class_id", mount_height="mount_height", pitch_deg="pitch",
-                 default_frame_rate="frame_rate"))
-
-
-def cmd_convert(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from stmot_ros.bags import convert
-    from stmot_ros.runtime import sigterm_raises_interrupt
-    options = _convert_options(args)
-    if args.bench:
-        return _bench_convert(args, options)
-    if args.output is None:
-        raise StmotError("convert: -o/--output is required (the folder that receives one bag per sequence)")
-    bars: list[tqdm] = []
-
-    def on_start(name: str, frames: int) -> None:
-        if bars:
-            bars.pop().close()
-        bars.append(tqdm(total=frames, desc=name, unit="frame", disable=args.quiet, leave=False))
-
-    def on_frame(_frame: int) -> None:
-        bars[-1].update()
-
-    def on_warning(text: str) -> None:
-        tqdm.write(f"stmot convert: warning: {text}", file=sys.stderr)
-
-    try:
-        with sigterm_raises_interrupt():  # the bag being written is removed, as on Ctrl-C
-            results = convert(args.paths, args.output, options, on_start=on_start, on_frame=on_frame,
-                              on_warning=on_warning)
-    finally:
-        for bar in bars:
-            bar.close()
-    _print_table(["sequence", "frames", "skipped", "messages", "MB", "s", "MB/s", "bag"],
-                 [(r.sequence, r.frames, len(r.skipped), r.messages, r.mb, r.seconds, r.mb_per_s, str(r.bag))
-                  for r in results], floatfmt=["", "", "", "", ".1f", ".2f", ".1f", ""])
-    skipped = sum(len(r.skipped) for r in results)
-    if skipped:
-        flag = "--skip-bad-frames" if args.skip_bad_frames else "--skip-bad-images"
-        print(f"stmot convert: {skipped} frame(s) skipped ({flag})", file=sys.stderr)
-    return 0
-
-
-def _bench_convert(args: argparse.Namespace, options) -> int:
-    from stmot_ros.bags.bench import bench_convert
-    from stmot_ros.mot15 import find_sequences
-    paths = find_sequences(args.paths)
-    if args.output is not None:  # the folder the benchmark writes into, made as the conversion's -o would be
-        args.output.mkdir(parents=True, exist_ok=True)
-    results = {}
-    rows = []
-    for path in paths:
-        b = bench_convert(path, rounds=args.rounds, workdir=args.output, options=options)
-        results[b.sequence] = b.to_json()
-        for mode in ("copy", "default", "raw"):
-            m = getattr(b, mode)
-            rows.append((b.sequence, f"{b.width}x{b.height}", mode, m.fps, m.mb_per_s, m.seconds * 1e3,
-                         b.copy.seconds / m.seconds))
-    _print_table(["sequence", "size", "mode", "frames/s", "MB/s", "ms", "vs copy"], rows,
-                 floatfmt=["", "", "", ".0f", ".0f", ".1f", ".2f"])
-    _write_json(args.json, results)
-    return 0
-
-
-def cmd_export(args: argparse.Namespace) -> int:
-    from stmot_ros.bags import export_topic, parse_start_time
-    res = export_topic(args.bag, args.topic, args.output, frame_rate=args.frame_rate,
-                       start_ns=parse_start_time(args.start_time) if args.start_time is not None else None,
-                       allow_incomplete=args.allow_incomplete)
-    print(f"{res.topic}: {res.messages} messages -> {res.rows} rows in {res.path} "
-          f"({res.clock.frame_rate:g} Hz, start {res.clock.start_ns} ns, from {res.clock.source})")
-    for ident, num in res.remapped_ids.items():
-        print(f"stmot export: warning: id {ident!r} is not an integer; written as {num}", file=sys.stderr)
-    if res.incomplete is not None:
-        print(f"stmot export: warning: {args.bag} is an incomplete recording ({res.incomplete.reason}): "
-              f"{res.incomplete.counts()}; marked in {res.path}.incomplete for stmot eval", file=sys.stderr)
-    return 0
-
-
-def cmd_info(args: argparse.Namespace) -> int:
-    from stmot_ros.bags import bag_info
-    if args.check:
-        from stmot_ros.bags.check import check_bag
-        results = check_bag(args.bag)
-        for r in results:
-            print(r.line())
-        return 0 if all(r.problem is None for r in results) else 2
-    info = bag_info(args.bag)
-    sys.stdout.write(info.format())
-    for text in info.notes:
-        print(f"stmot info: warning: {text}", file=sys.stderr)
-    return 0
-
-
-def cmd_reindex(args: argparse.Namespace) -> int:
-    from stmot_ros.bags.reindex import reindex
-    res = reindex(args.bag, args.output)
-    for line in res.lines():
-        print(line)
-    return 0
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -368,39 +165,9 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
 
 
-def cmd_synth(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from stmot_ros.runtime import sigterm_raises_interrupt
-    from stmot_ros.synth import generate, preset
-    changes = _parse_sets(args.set)
-    changes.update(_given(args, seed="seed", duration="duration", fps="fps"))
-    if args.size is not None:
-        changes["width"], changes["height"] = args.size
-    if args.no_images:
-        changes["images"] = False
-    if args.raw:
-        changes["raw"] = True
-    if args.mot_images is not None:
-        changes["mot_images"] = args.mot_images
-    name = args.output.name
-    options = preset(args.preset, name=changes.pop("name", name), **changes)
-    bar = tqdm(total=options.frames, desc=name, unit="frame", disable=args.quiet, leave=False)
-
-    try:
-        with sigterm_raises_interrupt():  # the outputs being written are removed, as on Ctrl-C
-            res = generate(options, args.output, overwrite=args.overwrite, on_frame=lambda _k: bar.update())
-    finally:
-        bar.close()
-    _print_table(["frames", "messages", "gt rows", "det rows", "s", "frames/s", "outputs"],
-                 [(res.frames, sum(res.topics.values()), res.gt_rows, res.det_rows, res.seconds, res.fps,
-                   f"{res.bag}  {res.mot_dir}")], floatfmt=["", "", "", "", ".2f", ".1f", ""])
-    for note in res.notes:
-        print(f"stmot synth: note: {note}", file=sys.stderr)
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
+    from stmot_ros.commands import bags, generate, tracking  # light: each imports what it runs when it runs
+
     parser = _Parser(prog="stmot", description="Online spatiotemporal multi-object tracker")
     sub = parser.add_subparsers(dest="command", required=True)  # subcommand parsers are _Parsers too
 
@@ -416,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_kitti_args(p)
     _add_config_args(p)
-    p.set_defaults(func=cmd_track)
+    p.set_defaults(func=tracking.cmd_track)
 
     p = sub.add_parser("eval", help="score MOTChallenge results against ground truth (TrackEval)")
     p.add_argument("--gt", nargs="+", type=Path, required=True, help="sequence folder(s) or parent folder(s)")
@@ -427,14 +194,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="score results of an incomplete recording too (warns how many frames are missing)")
     p.add_argument("--sequences", nargs="+", metavar="SEQ",
                    help="KITTI: score these sequences of the --gt folder (default: every results file's)")
-    p.set_defaults(func=cmd_eval)
+    p.set_defaults(func=tracking.cmd_eval)
 
     p = sub.add_parser("bench", help="tracker frames/s and per-stage time (images decoded beforehand)")
     p.add_argument("paths", nargs="*", type=Path, help="sequences (default: the shared MOT15 folder)")
     p.add_argument("--json", type=Path, help="also write the figures as JSON here")
     p.add_argument("--repeats", type=int, default=3, help="runs per setting; medians are reported")
     _add_config_args(p)
-    p.set_defaults(func=cmd_bench)
+    p.set_defaults(func=tracking.cmd_bench)
 
     p = sub.add_parser("demo", help="the whole pipeline on a generated driving scene, through the node over DDS")
     p.add_argument("--mot15", type=Path, help="a MOT15 sequence folder instead of the synthetic scene")
@@ -444,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--size", type=_size, default_of=demo + "size", help="image size WIDTHxHEIGHT (synthetic scene)")
     _option(p, "--seed", type=int, default_of=demo + "seed", help="scene seed")
     p.add_argument("--no-video", action="store_true", help="skip demo.mp4")
-    p.set_defaults(func=cmd_demo)
+    p.set_defaults(func=generate.cmd_demo)
     p = sub.add_parser("convert", help="MOTChallenge sequences -> rosbag2 bags (MCAP, vision_msgs)")
     p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
     p.add_argument("-o", "--output", type=Path, help="folder receiving one bag per sequence (with --bench: "
@@ -477,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bench", action="store_true", help="measure conversion speed beside a plain copy instead")
     p.add_argument("--rounds", type=int, default=5, help="with --bench: timed rounds (medians reported)")
     p.add_argument("--json", type=Path, help="with --bench: also write the figures as JSON here")
-    p.set_defaults(func=cmd_convert)
+    p.set_defaults(func=bags.cmd_convert)
 
     p = sub.add_parser("export", help="a Detection2DArray topic of a bag -> MOTChallenge rows")
     p.add_argument("bag", type=Path, help=BAG_HELP)
@@ -488,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start-time", help="stamp of frame 1 (default: from the bag)")
     p.add_argument("--allow-incomplete", action="store_true",
                    help="export an incomplete recording too (writes OUT.incomplete beside it for stmot eval)")
-    p.set_defaults(func=cmd_export)
+    p.set_defaults(func=bags.cmd_export)
 
     from stmot_ros.replay.cli import add_parser as add_replay_parser
     add_replay_parser(sub)
@@ -515,13 +282,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override one generator option (YAML value; see stmot_ros/synth/options.py), may repeat")
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_synth)
+    p.set_defaults(func=generate.cmd_synth)
 
     p = sub.add_parser("info", help="summary of a bag, as ros2 bag info prints it")
     p.add_argument("bag", type=Path, help=BAG_HELP)
     p.add_argument("--check", action="store_true",
                    help="read every record (and chunk CRC) instead: OK, or the first damaged byte offset")
-    p.set_defaults(func=cmd_info)
+    p.set_defaults(func=bags.cmd_info)
 
     p = sub.add_parser("reindex", help="rebuild a cut-off or damaged MCAP bag's summary and metadata.yaml "
                                        "(as ros2 bag reindex)")
@@ -530,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path,
                    help="write the recovered bag to this new folder (default: in place; a hidden partial folder's "
                         "bag goes to NAME beside it)")
-    p.set_defaults(func=cmd_reindex)
+    p.set_defaults(func=bags.cmd_reindex)
     return parser
 
 

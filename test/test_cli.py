@@ -91,7 +91,8 @@ def test_option_defaults_come_from_the_library_dataclasses(monkeypatch: pytest.M
     and the help shows those defaults."""
     import stmot_ros.demo
     from stmot_ros.bags import ConvertOptions
-    from stmot_ros.cli import _convert_options, build_parser
+    from stmot_ros.cli import build_parser
+    from stmot_ros.commands.bags import _convert_options
     from stmot_ros.demo import DemoOptions
 
     seen: list[DemoOptions] = []
@@ -217,7 +218,7 @@ def test_an_os_error_that_names_nothing_is_not_hidden(monkeypatch: pytest.Monkey
     traceback. A disk error that names no file (a write to an open file) is one line too."""
     import errno
 
-    import stmot_ros.cli as cli
+    import stmot_ros.commands.bags as bags
 
     def broken(_args: object) -> int:
         raise OSError(errno.EINVAL, "Invalid argument")
@@ -225,9 +226,9 @@ def test_an_os_error_that_names_nothing_is_not_hidden(monkeypatch: pytest.Monkey
     def full(_args: object) -> int:
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(cli, "cmd_info", broken)
+    monkeypatch.setattr(bags, "cmd_info", broken)
     with pytest.raises(OSError, match="Invalid argument"):
         main(["info", "x"])
-    monkeypatch.setattr(cli, "cmd_info", full)
+    monkeypatch.setattr(bags, "cmd_info", full)
     assert main(["info", "x"]) == 2
     assert "a write failed: No space left on device" in _one_error_line(capsys.readouterr().err, "info")

@@ -54,11 +54,11 @@ def test_base_errors_and_their_second_bases() -> None:
 @pytest.mark.parametrize("error", [DatasetError, ImageError, OutputError, ConfigError, EvaluationError])
 def test_the_command_line_prints_any_of_them_as_one_line(error: type[StmotError], tmp_path: Path,
                                                          monkeypatch: pytest.MonkeyPatch, capsys) -> None:
-    import stmot_ros.cli as cli
+    import stmot_ros.commands.tracking as tracking
 
     def fail(_args: object) -> int:
         raise error(f"{tmp_path}/f.txt:3: what is wrong")
 
-    monkeypatch.setattr(cli, "cmd_track", fail)
+    monkeypatch.setattr(tracking, "cmd_track", fail)
     assert main(["track", str(tmp_path), "-o", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err == f"stmot track: error: {tmp_path}/f.txt:3: what is wrong\n"

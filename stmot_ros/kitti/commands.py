@@ -1,5 +1,5 @@
 """``stmot track`` and ``stmot eval`` on a KITTI tracking folder (the parts of the commands that differ from
-MOTChallenge; :mod:`stmot_ros.cli` chooses them when the path is a KITTI root)."""
+MOTChallenge; :mod:`stmot_ros.commands.tracking` chooses them when the path is a KITTI root)."""
 from __future__ import annotations
 
 import argparse

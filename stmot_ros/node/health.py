@@ -74,15 +74,17 @@ MESSAGE_KINDS = (("image", "images"), ("detection array", "detections"))
 def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats,
                   calibration_missing: str | None) -> tuple[str, str]:
     rates = {k: float(x) for k, x in v.items() if k.startswith("rate_")}  # type: ignore[arg-type]
+    outcomes = {what: getattr(stats, attr) for what, attr in MESSAGE_KINDS}
+    errors = [f"every {what} of the last {len(o)} rejected: {o.last_problem}"
+              for what, o in outcomes.items() if len(o) and o.failed == len(o)]
     if not any(rates.values()):
+        if errors:  # the input stopped, and what came last was all rejected: that stays the news
+            return "ERROR", "; ".join(errors) + "; no input since"
         return ("WARN", "no input") if stats.frames else ("OK", "waiting for input")
     if rates.get("rate_image_hz", 0.0) > 0 and not rates.get("rate_detections_hz"):
         return "ERROR", "images arrive but no detections: check the detections topic"
     if rates.get("rate_detections_hz", 0.0) > 0 and not rates.get("rate_image_hz"):
         return "ERROR", "detections arrive but no images: check the image topic and image_transport"
-    outcomes = {what: getattr(stats, attr) for what, attr in MESSAGE_KINDS}
-    errors = [f"every {what} of the last {len(o)} rejected: {o.last_problem}"
-              for what, o in outcomes.items() if len(o) and o.failed == len(o)]
     if errors:
         return "ERROR", "; ".join(errors)
     problems = []

@@ -84,6 +84,18 @@ def test_every_image_or_array_rejected_is_an_error_naming_the_reason() -> None:
                                        "invalid (non-finite or non-positive)")
 
 
+def test_input_that_stopped_after_only_rejected_messages_stays_an_error() -> None:
+    """A burst of rejected images, then silence: the diagnostics keep the ERROR (the last news) rather than
+    falling back to "no input"."""
+    stats = _streaming(frames=0)  # no recent input
+    for _ in range(3):
+        stats.images.add("image not decoded: Image: unsupported encoding 'yuv422'")
+    assert _status(stats) == ("ERROR", "every image of the last 3 rejected: image not decoded: Image: unsupported "
+                                       "encoding 'yuv422'; no input since")
+    stats.images.add(None)
+    assert _status(stats) == ("OK", "waiting for input")
+
+
 def _overloaded(processing_ms: float, drops: int) -> NodeStats:
     stats = _streaming("image", "detections")
     for k in range(10):
