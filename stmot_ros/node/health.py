@@ -81,9 +81,11 @@ def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats
         if errors:  # the input stopped, and what came last was all rejected: that stays the news
             return "ERROR", "; ".join(errors) + "; no input since"
         return ("WARN", "no input") if stats.frames else ("OK", "waiting for input")
-    if rates.get("rate_image_hz", 0.0) > 0 and not rates.get("rate_detections_hz"):
+    # "no messages in the rate window", not "no rate yet": right after start-up the second kind may have sent
+    # one message only, which has no rate but is not missing
+    if rates.get("rate_image_hz", 0.0) > 0 and not _received(stats, "detections"):
         return "ERROR", "images arrive but no detections: check the detections topic"
-    if rates.get("rate_detections_hz", 0.0) > 0 and not rates.get("rate_image_hz"):
+    if rates.get("rate_detections_hz", 0.0) > 0 and not _received(stats, "image"):
         return "ERROR", "detections arrive but no images: check the image topic and image_transport"
     if errors:
         return "ERROR", "; ".join(errors)
@@ -108,6 +110,12 @@ def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats
         if calibration:
             problems.append(calibration)
     return ("WARN", "; ".join(problems)) if problems else ("OK", "tracking")
+
+
+def _received(stats: NodeStats, topic: str) -> int:
+    """How many messages of ``topic`` the rate window holds (0 when none ever came)."""
+    meter = stats.rates.get(topic)
+    return 0 if meter is None else meter.recent
 
 
 def _overload(stats: NodeStats, settings: NodeSettings) -> str | None:

@@ -35,6 +35,12 @@ class RateMeter:
         span = now - self._times[0]
         return (len(self._times) - 1) / span if span > 0 else 0.0
 
+    @property
+    def recent(self) -> int:
+        """How many messages the window held at the last :meth:`tick` or :meth:`rate` (one message has no rate
+        yet, but it did arrive)."""
+        return len(self._times)
+
     def _trim(self, now: float) -> None:
         while self._times and now - self._times[0] > self.window:
             self._times.popleft()

@@ -145,3 +145,14 @@ def test_qos_and_a_second_publisher_come_first() -> None:
                                                       "topic")
     assert _status(ok, qos_lines=["q"], duplicate="two nodes") == ("ERROR", "two nodes; q")
     assert _status(ok, duplicate="two nodes") == ("ERROR", "two nodes")
+
+
+def test_one_message_of_the_second_kind_is_not_a_missing_topic() -> None:
+    """At start-up images may have a rate while only one detection array came (no rate yet): that is not
+    "images arrive but no detections" (it was reported so, and an ERROR flickered on a healthy start)."""
+    stats = _streaming("image")
+    stats.tick("detections", NOW)
+    assert _values(stats)["rate_detections_hz"] == 0.0
+    assert _status(stats) == ("OK", "tracking")
+    stats.detections.add("detection array rejected: boxes invalid")
+    assert _status(stats)[0] == "ERROR" and _status(stats)[1].startswith("every detection array of the last 1")
