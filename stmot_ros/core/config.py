@@ -16,6 +16,7 @@ ROS node can declare each field once as a parameter with a description and a ran
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -94,6 +95,8 @@ class TrackerConfig:
     report_detection_box: bool = False
     report_score_quantile: float = 0.35
     output_lag: int = 0
+    # 8. classes: settings that differ by class id, a YAML mapping {class_id: {field: value}} kept as its text
+    class_overrides: str = ""
 
     def __post_init__(self) -> None:
         validate(self)
@@ -101,6 +104,15 @@ class TrackerConfig:
     def replace(self, **changes: Any) -> TrackerConfig:
         """A copy with ``changes`` applied and validated."""
         return from_mapping({**to_mapping(self), **changes})
+
+    def for_class(self, label: str | None) -> TrackerConfig:
+        """The settings for detections of class ``label``: this config with the class's overrides applied
+        (itself when the class has none, or for unlabelled detections)."""
+        overrides = class_overrides(self.class_overrides).get(label) if label is not None else None
+        if not overrides:
+            return self
+        return from_mapping({**to_mapping(self), "class_overrides": "", **overrides},
+                            source=f"class_overrides of {label!r}")
 
     @property
     def hist_bins(self) -> tuple[int, int, int]:
@@ -189,7 +201,43 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "Frames by which the output is held back so that what follows can amend it (near-online): tracks are "
         "reported from their first frame once confirmed and short misses are interpolated; 0 is online.",
         0, 300),
+    "class_overrides": FieldSpec(
+        "Settings that differ by class, as a YAML mapping of class id to tracker fields, e.g. "
+        "'{pedestrian: {min_hits: 2}}'; a class not named uses the other fields. Each class is tracked "
+        "separately: a detection never extends a track of another class."),
 }
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
+    try:
+        data = yaml.safe_load(text) if text.strip() else {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"class_overrides: not valid YAML: {' '.join(str(exc).split())}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ConfigError(f"class_overrides: expected a mapping of class id to a mapping of settings, got {text!r}")
+    known = {f.name for f in fields(TrackerConfig)} - {"class_overrides"}
+    for label, values in data.items():
+        unknown = [k for k in values if k not in known]
+        if unknown:
+            raise ConfigError(f"class_overrides: class {label!r}: unknown tracker setting {unknown[0]!r}")
+    return tuple((str(label), tuple(values.items())) for label, values in data.items())
+
+
+def class_overrides(text: str) -> dict[str, dict[str, Any]]:
+    """The per-class settings of a ``class_overrides`` text: class id -> {field: value}. ConfigError when the
+    text is not such a mapping."""
+    return {label: dict(values) for label, values in _parse_overrides(text)}
+
+
+def _overrides_text(value: Any) -> Any:
+    """A mapping given for ``class_overrides`` (a YAML config file's nested section) as its canonical text."""
+    if isinstance(value, Mapping):
+        return yaml.safe_dump({str(k): dict(v) if isinstance(v, Mapping) else v for k, v in value.items()},
+                              default_flow_style=True, sort_keys=True).strip() if value else ""
+    return value
 
 
 def validate(cfg: TrackerConfig) -> None:
@@ -201,6 +249,10 @@ def validate(cfg: TrackerConfig) -> None:
         if kind is bool:
             if not isinstance(value, bool):
                 raise ConfigError(f"{f.name}: expected true/false, got {value!r}")
+            continue
+        if kind is str:
+            if not isinstance(value, str):
+                raise ConfigError(f"{f.name}: expected text, got {value!r}")
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{f.name}: expected a number, got {value!r}")
@@ -220,6 +272,8 @@ def validate(cfg: TrackerConfig) -> None:
         (cfg.weight_motion if cfg.motion else 0)
     if active <= 0:
         raise ConfigError("the enabled similarity terms have zero total weight")
+    for label in class_overrides(cfg.class_overrides):  # each class's settings must be valid on their own
+        cfg.for_class(label)
 
 
 def to_mapping(cfg: TrackerConfig) -> dict[str, Any]:
@@ -237,6 +291,8 @@ def from_mapping(values: Mapping[str, Any], source: str = "config") -> TrackerCo
     for key, value in values.items():
         if key not in known:
             raise ConfigError(f"{source}: unknown tracker setting {key!r}")
+        if key == "class_overrides":
+            value = _overrides_text(value)
         kind = type(known[key].default)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)

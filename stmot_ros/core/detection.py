@@ -17,10 +17,12 @@ import numpy as np
 
 @dataclass(frozen=True, eq=False)
 class Detections:
-    """Detections of one frame: ``boxes`` (N, 4) tlwh pixels, ``scores`` (N,) detector units."""
+    """Detections of one frame: ``boxes`` (N, 4) tlwh pixels, ``scores`` (N,) detector units, and ``labels``
+    (N,) str class ids (a numpy object array), or None when the detector gives no class (one class)."""
 
     boxes: np.ndarray
     scores: np.ndarray
+    labels: np.ndarray | None = None
 
     @staticmethod
     def empty() -> Detections:
@@ -30,7 +32,8 @@ class Detections:
         return len(self.scores)
 
     def select(self, mask_or_index: np.ndarray) -> Detections:
-        return Detections(self.boxes[mask_or_index], self.scores[mask_or_index])
+        labels = None if self.labels is None else self.labels[mask_or_index]
+        return Detections(self.boxes[mask_or_index], self.scores[mask_or_index], labels)
 
 
 def tlwh_to_tlbr(boxes: np.ndarray) -> np.ndarray:

@@ -115,4 +115,4 @@ def _interpolate(before: TrackSnapshot, after: TrackSnapshot, a: float) -> Track
         world = (1.0 - a) * before.world_xy + a * after.world_xy
     elif before.world_xy is not None:
         world = before.world_xy
-    return TrackOutput(before.track_id, box, before.score, world)
+    return TrackOutput(before.track_id, box, before.score, world, before.label)

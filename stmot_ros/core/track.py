@@ -72,12 +72,14 @@ class Track:
 
 @dataclass(frozen=True)
 class TrackOutput:
-    """A reported track in one frame: id, box (4,) tlwh pixels, score, world position (2,) m or None."""
+    """A reported track in one frame: id, box (4,) tlwh pixels, score, world position (2,) m or None, and the
+    class id of its detections (None when they had none)."""
 
     track_id: int
     box: np.ndarray
     score: float
     world_xy: np.ndarray | None = None
+    label: str | None = None
 
 
 @dataclass(frozen=True)
@@ -96,7 +98,7 @@ class TrackSnapshot:
 
     ``box`` (4,) tlwh pixels is what would be reported for it now; ``misses`` the frames since its last
     association (0: associated in this frame); ``reportable`` whether its mean score passes the report floor;
-    ``world_xy`` (2,) metres in the odom frame, or None.
+    ``world_xy`` (2,) metres in the odom frame, or None; ``label`` the class id of its detections, or None.
     """
 
     track_id: int
@@ -106,10 +108,11 @@ class TrackSnapshot:
     misses: int
     confirmed: bool
     reportable: bool
+    label: str | None = None
 
     @property
     def matched(self) -> bool:
         return self.misses == 0
 
     def output(self) -> TrackOutput:
-        return TrackOutput(self.track_id, self.box, self.score, self.world_xy)
+        return TrackOutput(self.track_id, self.box, self.score, self.world_xy, self.label)

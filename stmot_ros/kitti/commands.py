@@ -27,8 +27,8 @@ def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
     summary = []
     for seq in seqs:
         path = results_path(args.output, seq.name)
-        with tqdm(total=3 * seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
-            tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _c, _k: bar.update())
+        with tqdm(total=seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
+            tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _k: bar.update())
         write_kitti_results(path, tracks)
         remove_sidecar(path)  # whole results: an incomplete marker of earlier ones does not apply
         summary.append((seq.name, seq.num_frames, len(tracks.frames), str(path)))

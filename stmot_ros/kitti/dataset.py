@@ -79,6 +79,12 @@ class KittiDetections:
     def __len__(self) -> int:
         return len(self.scores)
 
+    def labelled(self, classes: tuple[str, ...] | None = None) -> Detections:
+        """The detections of ``classes`` (default all) as the tracker's labelled
+        :class:`~stmot_ros.core.detection.Detections` (class ids as labels)."""
+        keep = np.ones(len(self), dtype=bool) if classes is None else np.isin(self.classes, classes)
+        return Detections(self.boxes[keep], self.scores[keep], self.classes[keep].astype(object))
+
     def of_class(self, cls: str) -> Detections:
         """The detections of class ``cls`` as the tracker's :class:`~stmot_ros.core.detection.Detections`."""
         keep = self.classes == cls

@@ -1,10 +1,10 @@
-"""Running the tracker over a KITTI sequence: one tracker per class, KITTI results out.
+"""Running the tracker over a KITTI sequence: every class at once, KITTI results out.
 
-The tracker is single-class, so every class of :data:`~stmot_ros.kitti.dataset.KITTI_CLASSES` gets its own
-:class:`~stmot_ros.core.tracker.Tracker` fed with that class's detections. Frames: KITTI frame k is the
-tracker's frame k + 1 (the output lag stage is keyed by it) and is written back as k. Ids are made unique over
-the sequence: each class's ids are shifted past the largest id of the classes before it. There are no images,
-so the spatial and temporal features are skipped on every frame (:class:`~stmot_ros.core.tracker.FrameInput`).
+The detections of :data:`~stmot_ros.kitti.dataset.KITTI_CLASSES` go, labelled with their class, to one
+:class:`~stmot_ros.core.multiclass.MultiClassTracker`: each class is tracked by its own tracker (its
+``class_overrides`` applied) and ids are unique over the sequence. Frames: KITTI frame k is the tracker's frame
+k + 1 (the output lag stage is keyed by it) and is written back as k. There are no images, so the spatial and
+temporal features are skipped on every frame (:class:`~stmot_ros.core.tracker.FrameInput`).
 
 With ``calibrate``, every frame carries the camera (P2's fx, fy, cx, cy, the image size, 1.65 m above the
 road, no pitch) and the base's ego pose from the poses (:func:`stmot_ros.kitti.geometry.odometry_from_poses`,
@@ -20,7 +20,9 @@ import numpy as np
 from stmot_ros.core.calibration import CameraModel, EgoPose
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.fixed_lag import FixedLagOutput
-from stmot_ros.core.tracker import FrameInput, Tracker
+from stmot_ros.core.multiclass import MultiClassTracker
+from stmot_ros.core.track import TrackOutput
+from stmot_ros.core.tracker import FrameInput
 from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiSequence
 from stmot_ros.kitti.errors import KittiError
 from stmot_ros.kitti.geometry import CAMERA_HEIGHT, odometry_from_poses
@@ -43,8 +45,8 @@ def kitti_ego_poses(seq: KittiSequence, camera_height: float = CAMERA_HEIGHT) ->
 
 def track_kitti_sequence(seq: KittiSequence, cfg: TrackerConfig, *, classes: tuple[str, ...] = KITTI_CLASSES,
                          calibrate: bool = True,
-                         on_frame: Callable[[str, int], None] | None = None) -> KittiTracks:
-    """Track every class of ``classes`` over ``seq``; ``on_frame(class, kitti_frame)`` after each frame.
+                         on_frame: Callable[[int], None] | None = None) -> KittiTracks:
+    """Track every class of ``classes`` over ``seq``; ``on_frame(kitti_frame)`` after each frame.
     KittiError when the sequence has no detections or a class is unknown."""
     if seq.detections is None:
         raise KittiError(f"sequence {seq.name} of {seq.root}: no detections (no det/ folder) to track")
@@ -53,28 +55,21 @@ def track_kitti_sequence(seq: KittiSequence, cfg: TrackerConfig, *, classes: tup
         raise KittiError(f"class(es) {', '.join(unknown)}: not one of {', '.join(KITTI_CLASSES)}")
     camera = kitti_camera(seq) if calibrate else None
     poses = kitti_ego_poses(seq) if calibrate else None
-    parts: list[KittiTracks] = []
-    next_id = 0
-    for cls in classes:
-        tracker = Tracker(cfg)
-        lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
-        rows: list[tuple[float, ...]] = []
+    tracker = MultiClassTracker(cfg)
+    lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
+    rows: dict[str, list[tuple[float, ...]]] = {c: [] for c in classes}
 
-        def add(due: list) -> None:
-            for frame, outputs in due:
-                rows.extend((frame, o.track_id, *o.box, o.score) for o in outputs)
+    def add(due: list[tuple[int, list[TrackOutput]]]) -> None:
+        for frame, outputs in due:
+            for o in outputs:
+                rows[str(o.label)].append((frame, o.track_id, *o.box, o.score))
 
-        for k in seq.frames():
-            pose = poses[k] if poses is not None else None
-            tracker.step(FrameInput(seq.detections[k].of_class(cls), None, camera if pose else None, pose))
-            add(lagged.push(seq.tracker_frame(k), tracker.last_snapshots))
-            if on_frame is not None:
-                on_frame(cls, k)
-        add(lagged.flush())
-        part = KittiTracks.from_mot_rows(np.array(rows, dtype=np.float64).reshape(-1, 7), cls)
-        if len(part):
-            part = KittiTracks(part.frames, part.ids - part.ids.min() + next_id, part.classes, part.boxes,
-                               part.scores)
-            next_id = int(part.ids.max()) + 1
-        parts.append(part)
-    return KittiTracks.concat(parts)
+    for k in seq.frames():
+        pose = poses[k] if poses is not None else None
+        tracker.step(FrameInput(seq.detections[k].labelled(classes), None, camera if pose else None, pose))
+        add(lagged.push(seq.tracker_frame(k), tracker.last_snapshots))
+        if on_frame is not None:
+            on_frame(k)
+    add(lagged.flush())
+    return KittiTracks.concat([KittiTracks.from_mot_rows(np.array(r, dtype=np.float64).reshape(-1, 7), c)
+                               for c, r in rows.items()])

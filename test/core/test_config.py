@@ -72,3 +72,27 @@ def test_load_yaml_forms(tmp_path: Path) -> None:
         load_config(bad)
     with pytest.raises(ConfigError, match="cannot read"):
         load_config(tmp_path / "missing.yaml")
+
+
+def test_class_overrides_apply_to_their_class_only(tmp_path: Path) -> None:
+    cfg = from_mapping({"min_hits": 4, "class_overrides": {"pedestrian": {"min_hits": 2, "safe_distance": 30}}})
+    assert cfg.class_overrides == "{pedestrian: {min_hits: 2, safe_distance: 30}}"  # a mapping kept as its text
+    ped = cfg.for_class("pedestrian")
+    assert (ped.min_hits, ped.safe_distance, ped.class_overrides) == (2, 30.0, "")
+    assert cfg.for_class("car") is cfg and cfg.for_class(None) is cfg
+    path = tmp_path / "c.yaml"
+    path.write_text("class_overrides:\n  cyclist:\n    max_age: 3\n", encoding="utf-8")
+    assert load_config(path).for_class("cyclist").max_age == 3
+
+
+@pytest.mark.parametrize("overrides, says", [
+    ({"pedestrian": {"min_hitz": 2}}, "class 'pedestrian': unknown tracker setting 'min_hitz'"),
+    ({"pedestrian": {"min_hits": 0}}, "class_overrides of 'pedestrian': min_hits: 0 is outside [1, 1000]"),
+    ("[1, 2", "class_overrides: not valid YAML"),
+    ("[1, 2]", "expected a mapping of class id to a mapping of settings"),
+    (7, "class_overrides: expected text"),
+])
+def test_bad_class_overrides_name_the_class_and_field(overrides: object, says: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        from_mapping({"class_overrides": overrides})
+    assert says in str(err.value) and "\n" not in str(err.value)

@@ -1,0 +1,119 @@
+"""Several classes: one :class:`~stmot_ros.core.tracker.Tracker` per class id, ids unique over all of them.
+
+A track keeps the class of the detections that started it, and a detection of one class never extends a track
+of another: each class's detections go to that class's own tracker, built from
+:meth:`TrackerConfig.for_class <stmot_ros.core.config.TrackerConfig.for_class>` (the ``class_overrides`` of its
+class applied). A class's tracker is created with the first detection of the class and stepped on every frame
+from then on (with no detections when the class has none, so that its tracks age). Unlabelled detections
+(``Detections.labels`` None) are one class of their own, ``None``; with only those, the outputs, ids and
+snapshots are exactly those of a single :class:`Tracker`.
+
+Ids: each (class, tracker id) pair gets the next free id the first time it is seen, in class order and then in
+the tracker's order, and keeps it while the track lives.
+
+Every tracker runs the whole frame loop, so with image features on the image work (colour histograms of its own
+detections, and the optical flow of the whole image) is done once per class present in the stream.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+
+import numpy as np
+
+from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.detection import Detections
+from stmot_ros.core.track import Track, TrackExit, TrackOutput, TrackSnapshot
+from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
+
+__all__ = ["MultiClassTracker", "split_by_label"]
+
+
+def split_by_label(dets: Detections) -> dict[str | None, Detections]:
+    """``dets`` grouped by class id, in order of first appearance, each without its labels; unlabelled
+    detections as the one group ``None``."""
+    if dets.labels is None:
+        return {None: dets}
+    groups: dict[str | None, Detections] = {}
+    labels = np.asarray(dets.labels, dtype=object)
+    for label in dict.fromkeys(labels.tolist()):
+        rows = np.flatnonzero(labels == label)
+        groups[label] = Detections(dets.boxes[rows], dets.scores[rows])
+    return groups
+
+
+class MultiClassTracker:
+    """The :class:`Tracker` interface over several classes. Not thread-safe; one instance per camera stream."""
+
+    def __init__(self, config: TrackerConfig) -> None:
+        self.config = config
+        self._trackers: dict[str | None, Tracker] = {}
+        self._spent = {s: 0.0 for s in STAGES}  # stage time of the trackers a reset dropped
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every class, track and statistic (e.g. when time jumps backwards)."""
+        for tracker in self._trackers.values():
+            for s in STAGES:
+                self._spent[s] += tracker.stage_seconds[s]
+        self._trackers = {}
+        self._ids: dict[tuple[str | None, int], int] = {}
+        self._next_id = 1
+        self.frame_count = 0
+        self.exits: list[TrackExit] = []
+        self.last_snapshots: list[TrackSnapshot] = []
+
+    def reconfigure(self, config: TrackerConfig) -> None:
+        """Switch every class's tracker to ``config`` (its class's overrides applied); see
+        :meth:`Tracker.reconfigure`."""
+        self.config = config
+        for label, tracker in self._trackers.items():
+            tracker.reconfigure(config.for_class(label))
+
+    @property
+    def stage_seconds(self) -> dict[str, float]:
+        """Wall time per stage (s), summed over the classes' trackers."""
+        return {s: self._spent[s] + sum(t.stage_seconds[s] for t in self._trackers.values()) for s in STAGES}
+
+    @property
+    def classes(self) -> list[str | None]:
+        """The class ids seen so far, in order of first appearance."""
+        return list(self._trackers)
+
+    def step(self, frame: FrameInput) -> list[TrackOutput]:
+        """Process one frame; returns the confirmed tracks associated in it, each with its class id."""
+        self.frame_count += 1
+        groups = split_by_label(frame.detections)
+        for label in groups:
+            if label not in self._trackers:
+                self._trackers[label] = Tracker(self.config.for_class(label))
+        outputs: list[TrackOutput] = []
+        self.exits, self.last_snapshots = [], []
+        for label, tracker in self._trackers.items():
+            dets = groups.get(label)
+            reported = tracker.step(dataclasses.replace(frame, detections=Detections.empty() if dets is None
+                                                        else dets))
+            self.last_snapshots += [dataclasses.replace(s, track_id=self._id(label, s.track_id), label=label)
+                                    for s in tracker.last_snapshots]
+            self.exits += [dataclasses.replace(e, track_id=self._id(label, e.track_id)) for e in tracker.exits]
+            outputs += [dataclasses.replace(o, track_id=self._id(label, o.track_id), label=label) for o in reported]
+            alive = {t.track_id for t in tracker.tracks}
+            for key in [k for k in self._ids if k[0] == label and k[1] not in alive]:
+                del self._ids[key]  # the track was removed: its id is never seen again
+        return outputs
+
+    def _id(self, label: str | None, local: int) -> int:
+        key = (label, local)
+        if key not in self._ids:
+            self._ids[key] = self._next_id
+            self._next_id += 1
+        return self._ids[key]
+
+    @property
+    def tracks(self) -> list[Track]:
+        """Every class's live tracks (with their trackers' own ids)."""
+        return [t for tracker in self._trackers.values() for t in tracker.tracks]
+
+    def live_tracks(self) -> Iterator[Track]:
+        """Tracks not yet removed (tentative and confirmed), of every class."""
+        return iter(self.tracks)

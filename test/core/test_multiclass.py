@@ -1,0 +1,74 @@
+"""One tracker per class behind the Tracker interface (no images, no calibration)."""
+from __future__ import annotations
+
+import numpy as np
+
+from stmot_ros.core.config import preset
+from stmot_ros.core.detection import Detections
+from stmot_ros.core.multiclass import MultiClassTracker, split_by_label
+from stmot_ros.core.tracker import FrameInput, Tracker
+
+CFG = preset("default").replace(min_hits=1, fast_confirm_quantile=1.0, report_score_quantile=0.0,
+                                adaptive_confidence=False, spatial=False)
+
+
+def _frame(boxes: list[list[float]], labels: list[str] | None) -> FrameInput:
+    return FrameInput(Detections(np.array(boxes, dtype=np.float64).reshape(-1, 4), np.full(len(boxes), 10.0),
+                                 None if labels is None else np.array(labels, dtype=object)))
+
+
+def test_split_keeps_first_appearance_order_and_drops_labels() -> None:
+    dets = _frame([[0, 0, 1, 1], [1, 0, 1, 1], [2, 0, 1, 1]], ["car", "pedestrian", "car"]).detections
+    groups = split_by_label(dets)
+    assert list(groups) == ["car", "pedestrian"]
+    assert groups["car"].boxes[:, 0].tolist() == [0.0, 2.0] and groups["car"].labels is None
+    assert list(split_by_label(dets.select(np.array([], dtype=int)))) == []
+    assert list(split_by_label(Detections.empty())) == [None]
+
+
+def test_unlabelled_input_gives_exactly_the_single_tracker() -> None:
+    rng = np.random.default_rng(3)
+    single, multi = Tracker(CFG), MultiClassTracker(CFG)
+    for k in range(30):
+        boxes = [[10 + 3 * k + rng.normal(), 50, 20, 40], [200 - 2 * k, 60 + rng.normal(), 22, 44]][: 1 + k % 2]
+        a, b = single.step(_frame(boxes, None)), multi.step(_frame(boxes, None))
+        assert [(o.track_id, o.box.tolist(), o.label) for o in a] == [(o.track_id, o.box.tolist(), o.label)
+                                                                      for o in b]
+        assert [s.track_id for s in single.last_snapshots] == [s.track_id for s in multi.last_snapshots]
+
+
+def test_a_detection_of_another_class_never_extends_a_track() -> None:
+    """A car and then, at the very same box, a pedestrian: two tracks, each keeping its class."""
+    tracker = MultiClassTracker(CFG.replace(report_max_misses=0))
+    first = tracker.step(_frame([[100, 100, 40, 80]], ["car"]))
+    second = tracker.step(_frame([[100, 100, 40, 80]], ["pedestrian"]))
+    assert [(o.track_id, o.label) for o in first] == [(1, "car")]
+    assert [(o.track_id, o.label) for o in second] == [(2, "pedestrian")]  # not track 1
+    assert {(s.track_id, s.label) for s in tracker.last_snapshots} == {(1, "car"), (2, "pedestrian")}
+    assert tracker.classes == ["car", "pedestrian"]
+
+
+def test_each_class_uses_its_overrides_and_ids_stay_unique() -> None:
+    cfg = CFG.replace(class_overrides={"pedestrian": {"min_hits": 3, "fast_confirm_hits": 3}})
+    tracker = MultiClassTracker(cfg)
+    seen: dict[int, str] = {}
+    for k in range(4):
+        out = tracker.step(_frame([[10 + k, 10, 20, 40], [300 + k, 10, 20, 40]], ["car", "pedestrian"]))
+        for o in out:
+            assert seen.setdefault(o.track_id, o.label) == o.label
+        reported = sorted(str(o.label) for o in out)
+        assert reported == (["car"] if k < 2 else ["car", "pedestrian"])  # the pedestrian needs 3 hits
+    assert len(seen) == 2
+
+
+def test_tracks_age_in_frames_without_their_class_and_reset_forgets_all() -> None:
+    cfg = CFG.replace(max_age=1, report_max_misses=0)
+    tracker = MultiClassTracker(cfg)
+    tracker.step(_frame([[10, 10, 20, 40], [300, 10, 20, 40]], ["car", "pedestrian"]))
+    for _ in range(3):  # only cars from now on: the pedestrian's track is removed after max_age misses
+        tracker.step(_frame([[10, 10, 20, 40]], ["car"]))
+    assert [s.label for s in tracker.last_snapshots] == ["car"]
+    assert sum(tracker.stage_seconds.values()) > 0
+    tracker.reset()
+    assert tracker.classes == [] and tracker.last_snapshots == []
+    assert [o.track_id for o in tracker.step(_frame([[10, 10, 20, 40]], ["car"]))] == [1]
