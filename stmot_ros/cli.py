@@ -171,8 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="stmot", description="Online spatiotemporal multi-object tracker")
     sub = parser.add_subparsers(dest="command", required=True)  # subcommand parsers are _Parsers too
 
-    p = sub.add_parser("track", help="track MOTChallenge sequences, write MOTChallenge results")
-    p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
+    p = sub.add_parser("track", help="track MOTChallenge sequences (MOTChallenge results) or a KITTI tracking "
+                                     "folder (KITTI results)")
+    p.add_argument("paths", nargs="+", type=Path,
+                   help="sequence folder(s), folder(s) of sequences, or one KITTI tracking folder")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder for <sequence>.txt")
     _option(p, "--frame-rate", type=float, default_of="stmot_ros.mot15:DEFAULT_FRAME_RATE",
             help="frame rate (Hz) of a sequence without seqinfo.ini (assumed with a warning when not given; "
@@ -185,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.set_defaults(func=tracking.cmd_track)
 
-    p = sub.add_parser("eval", help="score MOTChallenge results against ground truth (TrackEval)")
+    p = sub.add_parser("eval", help="score MOTChallenge or KITTI results against ground truth (TrackEval)")
     p.add_argument("--gt", nargs="+", type=Path, required=True, help="sequence folder(s) or parent folder(s)")
     p.add_argument("--results", type=Path, required=True,
                    help="folder of <sequence>.txt results, or of recorded bags <sequence>/ (their /tracks)")
@@ -212,8 +214,10 @@ def build_parser() -> argparse.ArgumentParser:
     _option(p, "--seed", type=int, default_of=demo + "seed", help="scene seed")
     p.add_argument("--no-video", action="store_true", help="skip demo.mp4")
     p.set_defaults(func=generate.cmd_demo)
-    p = sub.add_parser("convert", help="MOTChallenge sequences -> rosbag2 bags (MCAP, vision_msgs)")
-    p.add_argument("paths", nargs="+", type=Path, help="sequence folder(s) or folder(s) of sequences")
+    p = sub.add_parser("convert", help="MOTChallenge sequences or a KITTI tracking folder -> rosbag2 bags (MCAP, "
+                                       "vision_msgs)")
+    p.add_argument("paths", nargs="+", type=Path,
+                   help="sequence folder(s), folder(s) of sequences, or one KITTI tracking folder")
     p.add_argument("-o", "--output", type=Path, help="folder receiving one bag per sequence (with --bench: "
                    "where the benchmark writes, default the system temp folder)")
     p.add_argument("--raw", action="store_true", help="/camera/image_raw bgr8 instead of the passed-through JPEG")
@@ -244,6 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bench", action="store_true", help="measure conversion speed beside a plain copy instead")
     p.add_argument("--rounds", type=int, default=5, help="with --bench: timed rounds (medians reported)")
     p.add_argument("--json", type=Path, help="with --bench: also write the figures as JSON here")
+    _add_kitti_args(p)
     p.set_defaults(func=bags.cmd_convert)
 
     p = sub.add_parser("export", help="a Detection2DArray topic of a bag -> MOTChallenge rows")

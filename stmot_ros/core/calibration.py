@@ -18,6 +18,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
+from stmot_ros.core import ground_position as gp
 from stmot_ros.errors import StmotError
 
 _TWO_PI = 2.0 * math.pi
@@ -243,20 +244,50 @@ def ground_distance(v_bottom: np.ndarray, u: np.ndarray, cam: CameraModel) -> np
     return np.where(np.isnan(d), np.inf, d)
 
 
+def _per_box(values: np.ndarray | float | Sequence[float], n: int, cols: int, name: str) -> np.ndarray:
+    """``values`` broadcast to (n,) (cols 1) or (n, cols); NaN = unknown; CalibrationError for a bad shape or a
+    finite value <= 0."""
+    v = np.asarray(values, dtype=np.float64)
+    shape = (n,) if cols == 1 else (n, cols)
+    try:
+        v = np.broadcast_to(v, shape)
+    except ValueError:
+        raise CalibrationError(f"{name}: shape {v.shape} does not fit {n} boxes (expected {shape} or one value"
+                               f"{'' if cols == 1 else f' of {cols}'})") from None
+    if (v[np.isfinite(v)] <= 0).any() or np.isinf(v).any():
+        raise CalibrationError(f"{name}: every value must be > 0 m and finite, or NaN for unknown")
+    return v
+
+
 def world_positions_and_distances(boxes_tlwh: np.ndarray, cam: CameraModel, pose: EgoPose,
-                                  bearing: Literal["exact", "paper"] = "exact") -> tuple[np.ndarray, np.ndarray]:
+                                  bearing: Literal["exact", "paper"] = "exact",
+                                  heights_m: np.ndarray | float | None = None,
+                                  footprints_m: np.ndarray | Sequence[float] | None = None,
+                                  ) -> tuple[np.ndarray, np.ndarray]:
     """Eqs. 2-3: odom-frame foot points (N, 2) in m and their distances d (N,) in m from base_link.
 
     x = x_ego + d cos(yaw + theta), y = y_ego + d sin(yaw + theta), with d and theta measured from the
     base_link origin to the foot point (x_left + w/2, y_top + h) of each tlwh box. ``bearing="exact"``
     takes theta from the ground intersection (equals :func:`azimuth` for zero pitch and zero mount_y);
     ``"paper"`` uses :func:`azimuth` literally. Boxes whose bottom is at/above the horizon: d = inf, NaN rows.
+
+    Optional class size priors (:mod:`stmot_ros.core.ground_position`; None, the default, is eqs. 2-3 alone):
+    ``heights_m`` (one value or (N,), m; NaN = unknown) places a box by its height instead of its foot
+    (:func:`~stmot_ros.core.ground_position.height_ground_points`), which needs no flat ground and no uncut
+    foot; ``footprints_m`` ((2,) or (N, 2) length, width m; NaN = unknown) moves the point from the near side
+    of the footprint to its centre (:func:`~stmot_ros.core.ground_position.footprint_centres`).
     """
     if bearing not in ("exact", "paper"):
         raise CalibrationError(f"bearing={bearing!r}: expected 'exact' or 'paper'")
     b = np.asarray(boxes_tlwh, dtype=np.float64).reshape(-1, 4)
     u, v = b[:, 0] + b[:, 2] / 2.0, b[:, 1] + b[:, 3]
     g = ground_points(v, u, cam)
+    if heights_m is not None or footprints_m is not None:
+        if heights_m is not None:
+            hp = gp.height_ground_points(b, _per_box(heights_m, len(b), 1, "heights_m"), cam)
+            g = np.where(np.isfinite(hp).all(axis=1, keepdims=True), hp, g)
+        if footprints_m is not None:
+            g = gp.footprint_centres(g, b, _per_box(footprints_m, len(b), 2, "footprints_m"), cam)
     d = np.hypot(g[:, 0], g[:, 1])
     theta = np.arctan2(g[:, 1], g[:, 0]) if bearing == "exact" else azimuth(u, cam)
     ang = pose.yaw + theta

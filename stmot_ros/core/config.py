@@ -52,6 +52,8 @@ class TrackerConfig:
     # 2. time and space calibration
     safe_distance: float = 50.0
     ego_motion_compensation: bool = True
+    ego_motion_translation: bool = True
+    size_priors: bool = False
     exit_gate: float = 3.0
     # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
     std_position: float = 0.02
@@ -146,6 +148,15 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "ego_motion_compensation": FieldSpec(
         "Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the "
         "paper; needs camera model and ego pose)."),
+    "size_priors": FieldSpec(
+        "Place a labelled detection by its box height and its class's known size (height, and the footprint's "
+        "centre; stmot_ros.core.ground_position.KITTI_SIZE_PRIORS) where the class has one, instead of by the "
+        "box foot alone (eqs. 2-3): on KITTI the median distance error of cars within 40 m falls from 13 % to "
+        "5 % (docs/calibration.md)."),
+    "ego_motion_translation": FieldSpec(
+        "With ego_motion_compensation, also move and scale each track's predicted box by the vehicle's "
+        "translation, projecting its last world foot point from the previous and the current pose (static "
+        "for one step); false keeps the heading shift alone."),
     "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
                               1e-6, 10.0),
     "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),
@@ -218,7 +229,7 @@ def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]]
         data = {}
     if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
         raise ConfigError(f"class_overrides: expected a mapping of class id to a mapping of settings, got {text!r}")
-    known = {f.name for f in fields(TrackerConfig)} - {"class_overrides"}
+    known = {f.name for f in fields(TrackerConfig)} - {"class_overrides", "output_lag"}  # one lag per stream
     for label, values in data.items():
         unknown = [k for k in values if k not in known]
         if unknown:

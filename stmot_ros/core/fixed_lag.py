@@ -27,9 +27,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Generic, TypeVar
 
-import numpy as np
-
-from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.config import TrackerConfig, class_overrides
 from stmot_ros.core.track import TrackOutput, TrackSnapshot
 
 K = TypeVar("K")
@@ -42,21 +40,25 @@ class FixedLagOutput(Generic[K]):
     the rest (end of a sequence, a pause in the stream, before a reset).
     """
 
-    def __init__(self, lag: int, max_predicted: int) -> None:
-        if lag < 0 or max_predicted < 0:
-            raise ValueError(f"lag and max_predicted must be >= 0, got {lag} and {max_predicted}")
-        self.lag, self.max_predicted = int(lag), int(max_predicted)
+    def __init__(self, lag: int, max_predicted: int, by_class: dict[str, int] | None = None) -> None:
+        """``max_predicted``: frames a missed track's predicted box is reported; ``by_class`` the classes whose
+        value differs (their ``report_max_misses`` override), keyed by the snapshots' labels."""
+        by_class = dict(by_class or {})
+        if lag < 0 or min([max_predicted, *by_class.values()]) < 0:
+            raise ValueError(f"lag and max_predicted must be >= 0, got {lag} and {max_predicted} {by_class}")
+        self.lag, self.max_predicted, self.by_class = int(lag), int(max_predicted), by_class
         self._window: deque[tuple[K, dict[int, TrackSnapshot]]] = deque()
         self._last_match: dict[int, TrackSnapshot] = {}  # track id -> its last associated snapshot, emitted
 
     @classmethod
     def for_config(cls, cfg: TrackerConfig) -> FixedLagOutput[K]:
         """The output stage ``cfg`` asks for: ``output_lag`` frames, ``report_max_misses`` predicted frames."""
-        return cls(cfg.output_lag, cfg.report_max_misses)
+        return cls(cfg.output_lag, cfg.report_max_misses, _report_misses_by_class(cfg))
 
     def follows(self, cfg: TrackerConfig) -> bool:
         """Whether this stage is the one :meth:`for_config` would make for ``cfg``."""
-        return (self.lag, self.max_predicted) == (cfg.output_lag, cfg.report_max_misses)
+        return (self.lag, self.max_predicted, self.by_class) == (cfg.output_lag, cfg.report_max_misses,
+                                                                 _report_misses_by_class(cfg))
 
     def __len__(self) -> int:
         """Frames pushed but not yet emitted."""
@@ -96,7 +98,7 @@ class FixedLagOutput(Generic[K]):
                     outputs.append(s.output())
                 elif after is not None and tid in self._last_match:
                     outputs.append(_interpolate(self._last_match[tid], after, s.misses / (s.misses + gap)))
-                elif s.misses <= self.max_predicted:
+                elif s.misses <= self.by_class.get(s.label, self.max_predicted):  # type: ignore[arg-type]
                     outputs.append(s.output())
             if s.matched and self.lag:
                 self._last_match[tid] = s
@@ -105,6 +107,12 @@ class FixedLagOutput(Generic[K]):
             for tid in [t for t in self._last_match if t not in alive]:
                 del self._last_match[tid]
         return key, outputs
+
+
+def _report_misses_by_class(cfg: TrackerConfig) -> dict[str, int]:
+    """``report_max_misses`` of the classes whose ``class_overrides`` change it."""
+    return {label: int(values["report_max_misses"]) for label, values in class_overrides(cfg.class_overrides).items()
+            if "report_max_misses" in values}
 
 
 def _interpolate(before: TrackSnapshot, after: TrackSnapshot, a: float) -> TrackOutput:

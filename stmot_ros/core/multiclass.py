@@ -30,15 +30,15 @@ __all__ = ["MultiClassTracker", "split_by_label"]
 
 
 def split_by_label(dets: Detections) -> dict[str | None, Detections]:
-    """``dets`` grouped by class id, in order of first appearance, each without its labels; unlabelled
-    detections as the one group ``None``."""
+    """``dets`` grouped by class id, in order of first appearance; unlabelled detections as the one group
+    ``None``."""
     if dets.labels is None:
         return {None: dets}
     groups: dict[str | None, Detections] = {}
     labels = np.asarray(dets.labels, dtype=object)
     for label in dict.fromkeys(labels.tolist()):
         rows = np.flatnonzero(labels == label)
-        groups[label] = Detections(dets.boxes[rows], dets.scores[rows])
+        groups[label] = dets.select(rows)
     return groups
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -27,9 +27,11 @@ from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms, cosine_similarity
 from stmot_ros.core.association import Assignment, assign, fuse
 from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, interpolate_crossing,
-                                        within_safe_distance, world_positions_and_distances, wrap_angle)
+                                        within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
+from stmot_ros.core.ego_motion import compensate
+from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
                                          to_flow_grey)
@@ -116,7 +118,7 @@ class Tracker:
         self._ilda = IncrementalLDA(cfg.feature_dim, cfg.ilda_components, cfg.ilda_regularization)
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
-        self._prev_yaw: float | None = None
+        self._prev_pose: EgoPose | None = None
         self._pose: EgoPose | None = None
         self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
         self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
@@ -132,7 +134,7 @@ class Tracker:
             dets, high = self._clean(frame.detections)
             dets, high, world = self._calibrate(dets, high, frame)
         with self._timed("predict"):
-            pred = self._predict(self._ego_shift(frame))
+            pred = self._predict(self._ego_motion(frame))
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
@@ -171,35 +173,41 @@ class Tracker:
         """Eqs. 2-3 and the safe-distance circle; skipped (world None) without a camera model or ego pose."""
         if frame.camera is None or frame.ego_pose is None:
             return dets, high, None
-        world, dist = world_positions_and_distances(dets.boxes, frame.camera, frame.ego_pose)
+        heights = footprints = None
+        if self.config.size_priors and dets.labels is not None:
+            heights, footprints = size_prior_arrays(dets.labels)
+        world, dist = world_positions_and_distances(dets.boxes, frame.camera, frame.ego_pose, heights_m=heights,
+                                                    footprints_m=footprints)
         keep = within_safe_distance(dist, self.config.safe_distance)
         placed = ~keep & np.isfinite(world).all(axis=1)  # beyond the circle, but on the ground
         self._outside = (dets.boxes[placed], world[placed])
         return dets.select(keep), high[keep], world[keep]
 
     # ------------------------------------------------------------------ 3. predict
-    def _ego_shift(self, frame: FrameInput) -> float:
-        """Image shift (pixels, +u) that the vehicle's heading change since the last frame causes.
-
-        Beyond the paper: turning by dpsi (rad, left positive) moves every bearing by -dpsi, so image columns
-        move by about fx * dpsi; the Kalman prediction is shifted by it. 0 without camera model or ego pose.
-        """
+    def _ego_motion(self, frame: FrameInput) -> Callable[[np.ndarray], np.ndarray] | None:
+        """What the vehicle's motion since the last frame does to the predicted boxes (beyond the paper; see
+        :mod:`~stmot_ros.core.ego_motion`): a function of the predicted means, or None without camera model and
+        ego poses of both frames, or with compensation off."""
         if frame.ego_pose is None or frame.camera is None:
-            self._prev_yaw = None
-            return 0.0
-        prev, self._prev_yaw = self._prev_yaw, frame.ego_pose.yaw
-        if prev is None or not self.config.ego_motion_compensation:
-            return 0.0
-        dpsi = wrap_angle(frame.ego_pose.yaw - prev)
-        return frame.camera.fx * dpsi
+            self._prev_pose = None
+            return None
+        before, self._prev_pose = self._prev_pose, frame.ego_pose
+        cfg, cam, now = self.config, frame.camera, frame.ego_pose
+        if before is None or not cfg.ego_motion_compensation:
+            return None
+        if not cfg.ego_motion_translation:  # the heading term alone, for every track
+            return lambda mean: compensate(mean, np.full((len(mean), 2), np.nan), cam, before, now)
+        world = np.array([t.world_xy if t.world_xy is not None else (np.nan, np.nan) for t in self.tracks],
+                         dtype=np.float64).reshape(-1, 2)
+        return lambda mean: compensate(mean, world, cam, before, now)
 
-    def _predict(self, shift_u: float = 0.0) -> _Predicted:
+    def _predict(self, ego: Callable[[np.ndarray], np.ndarray] | None = None) -> _Predicted:
         if not self.tracks:
             return _Predicted.empty()
         mean, cov = kf.predict(np.stack([t.mean for t in self.tracks]),
                                np.stack([t.cov for t in self.tracks]), self._kalman)
-        if shift_u:
-            mean[:, 0] += shift_u
+        if ego is not None:
+            mean = ego(mean)
         misses = np.empty(len(self.tracks))
         for i, t in enumerate(self.tracks):
             misses[i] = t.misses
@@ -295,7 +303,6 @@ class Tracker:
             di = np.concatenate([di, second[1][second[0].matches[:, 1]]])
         if not len(ti):
             return
-        cfg = self.config
         mean, cov = kf.update(pred.mean[ti], pred.cov[ti], kf.tlwh_to_xywh(cand.dets.boxes[di]), self._kalman)
         scores = cand.dets.scores[di].tolist()
         for k, (i, d) in enumerate(zip(ti.tolist(), di.tolist())):
@@ -339,7 +346,6 @@ class Tracker:
 
     def _spawn(self, cand: _Candidates, first: Assignment) -> None:
         """Unmatched high-score detections of the first pass start tentative tracks."""
-        cfg = self.config
         high_idx = np.flatnonzero(cand.high)
         new = high_idx[first.unmatched_detections]
         if not len(new):

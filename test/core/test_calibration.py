@@ -230,6 +230,53 @@ def test_empty_boxes() -> None:
     assert pos.shape == (0, 2) and dist.shape == (0,)
 
 
+# ---------------------------------------------------------------- class size priors (optional arguments)
+
+CAM_100 = CameraModel(100.0, 100.0, 50.0, 50.0, 100, 100, 1.5, 0.0)
+
+
+def test_size_priors_default_and_unknown_are_the_foot() -> None:
+    boxes = np.array([foot_box(u, v) for u, v in [(640.0, 500.0), (300.0, 420.0)]])
+    foot = world_positions_and_distances(boxes, CAM_TILT, POSES[3])
+    for kwargs in ({"heights_m": None, "footprints_m": None}, {"heights_m": math.nan},
+                   {"heights_m": np.array([math.nan, math.nan]), "footprints_m": [math.nan, math.nan]}):
+        pos, dist = world_positions_and_distances(boxes, CAM_TILT, POSES[3], **kwargs)
+        assert np.array_equal(pos, foot[0]) and np.array_equal(dist, foot[1])
+
+
+def test_heights_place_by_box_height() -> None:
+    # box centre (60, 50), 20 px tall, 1.6 m: depth 100 * 1.6 / 20 = 8 m, 0.8 m right -> base_link (8, -0.8);
+    # the vehicle at (1, 2) heading +y (yaw 90 deg): odom (1 + 0.8, 2 + 8)
+    pose = EgoPose(0.0, 1.0, 2.0, 90 * DEG)
+    boxes = np.array([[50.0, 40.0, 20.0, 20.0], [50.0, 40.0, 20.0, 20.0]])
+    pos, dist = world_positions_and_distances(boxes, CAM_100, pose, heights_m=np.array([1.6, math.nan]))
+    assert pos[0] == pytest.approx([1.8, 10.0])
+    assert dist[0] == pytest.approx(math.hypot(8.0, 0.8))
+    # the second height is unknown: its foot row 60 is 0.1 below the axis -> 1.5 / 0.1 = 15 m, 1.5 m right
+    assert dist[1] == pytest.approx(math.hypot(15.0, 1.5))
+
+
+def test_footprints_move_the_foot_to_the_centre() -> None:
+    # foot (50, 60): 15 m straight ahead; the box is 10 px = 1.5 m wide, narrower than a 4 x 2 footprint, so
+    # it is seen end-on and the centre is 4 / 2 m further: 17 m
+    box = np.array([[45.0, 40.0, 10.0, 20.0]])
+    pos, dist = world_positions_and_distances(box, CAM_100, POSES[0], footprints_m=(4.0, 2.0))
+    assert pos[0] == pytest.approx([17.0, 0.0]) and dist[0] == pytest.approx(17.0)
+    # with the height too (20 px, 1.5 m): depth 7.5 m; 10 px there is 0.75 m: end-on again -> 9.5 m
+    pos, dist = world_positions_and_distances(box, CAM_100, POSES[0], heights_m=1.5, footprints_m=(4.0, 2.0))
+    assert pos[0] == pytest.approx([9.5, 0.0])
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"heights_m": -1.0}, "heights_m"), ({"heights_m": np.array([1.5, 1.5, 1.5])}, "heights_m"),
+    ({"heights_m": math.inf}, "heights_m"), ({"footprints_m": (4.0, 2.0, 1.0)}, "footprints_m"),
+    ({"footprints_m": (4.0, 0.0)}, "footprints_m")])
+def test_size_prior_bad_values(kwargs: dict, match: str) -> None:
+    boxes = np.array([[45.0, 40.0, 10.0, 20.0], [10.0, 40.0, 10.0, 20.0]])
+    with pytest.raises(CalibrationError, match=match):
+        world_positions_and_distances(boxes, CAM_100, POSES[0], **kwargs)
+
+
 def test_safe_distance_mask() -> None:
     d = np.array([0.0, 5.0, 29.999, 30.0, 30.001, np.inf, np.nan])
     assert within_safe_distance(d, 30.0).tolist() == [True, True, True, True, False, False, False]

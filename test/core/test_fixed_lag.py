@@ -1,6 +1,8 @@
 """Fixed-lag output: hand-made snapshot sequences, and lag 0 equal to the online tracker."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -126,3 +128,13 @@ def test_a_lag_reports_more_of_the_same_tracks() -> None:
         rows[lag] = got
     assert len(rows[5] - rows[0]) > len(rows[0] - rows[5]), "back-filled and interpolated frames"
     assert {t for _, t in rows[5]} <= {t for _, t in rows[0]}, "the same tracks: the lag only changes reporting"
+
+
+def test_a_class_override_of_report_max_misses_applies_to_that_class_only() -> None:
+    cfg = preset("default").replace(report_max_misses=0, class_overrides={"pedestrian": {"report_max_misses": 2}})
+    stage: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
+    assert stage.by_class == {"pedestrian": 2} and stage.follows(cfg) and not stage.follows(preset("default"))
+    ped, car = dataclasses.replace(snap(1, 0.0, misses=1), label="pedestrian"), dataclasses.replace(
+        snap(2, 50.0, misses=1), label="car")
+    (_, outputs), = stage.push(0, [ped, car])
+    assert [(o.track_id, o.label) for o in outputs] == [(1, "pedestrian")]  # the car's predicted box is not

@@ -17,11 +17,11 @@ def _frame(boxes: list[list[float]], labels: list[str] | None) -> FrameInput:
                                  None if labels is None else np.array(labels, dtype=object)))
 
 
-def test_split_keeps_first_appearance_order_and_drops_labels() -> None:
+def test_split_keeps_first_appearance_order() -> None:
     dets = _frame([[0, 0, 1, 1], [1, 0, 1, 1], [2, 0, 1, 1]], ["car", "pedestrian", "car"]).detections
     groups = split_by_label(dets)
     assert list(groups) == ["car", "pedestrian"]
-    assert groups["car"].boxes[:, 0].tolist() == [0.0, 2.0] and groups["car"].labels is None
+    assert groups["car"].boxes[:, 0].tolist() == [0.0, 2.0] and groups["car"].labels.tolist() == ["car", "car"]
     assert list(split_by_label(dets.select(np.array([], dtype=int)))) == []
     assert list(split_by_label(Detections.empty())) == [None]
 

@@ -141,7 +141,7 @@ def test_ego_motion_compensation_shifts_predictions_by_fx_dpsi() -> None:
     dpsi = 0.06                                                                 # 3.4 deg per frame: 19 px
     ids = {}
     for compensate in (True, False):
-        cfg = preset("default").replace(adaptive_confidence=False, spatial=False, ego_motion_compensation=compensate,
+        cfg = preset("default").replace(adaptive_confidence=False, spatial=False, ego_motion_compensation=compensate, ego_motion_translation=False,
                                         min_hits=1, fast_confirm_quantile=1.0, report_score_quantile=0.0)
         tracker = Tracker(cfg)
         seen = []

@@ -1,0 +1,78 @@
+"""Ego-motion compensation from the camera model and two ego poses (hand-computed cases)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from stmot_ros.core.calibration import CameraModel, EgoPose, ground_points
+from stmot_ros.core.config import preset
+from stmot_ros.core.detection import Detections
+from stmot_ros.core.ego_motion import compensate, project_ground
+from stmot_ros.core.tracker import FrameInput, Tracker
+
+CAM = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)  # fx = fy = 320, cx 320, cy 240
+
+
+def test_projection_by_hand_and_inverse_of_ground_points() -> None:
+    u, v, depth = project_ground(np.array([[10.0, 2.0]]), CAM)  # 10 m ahead, 2 m left
+    assert u[0] == pytest.approx(320 - 320 * 2 / 10) and v[0] == pytest.approx(240 + 320 * 1.5 / 10)
+    assert depth[0] == pytest.approx(10.0)
+    pitched = CameraModel(300.0, 310.0, 330.0, 250.0, 640, 480, 1.65, 0.05, mount_x=0.3, mount_y=-0.1)
+    pts = np.array([[5.0, -1.0], [20.0, 3.0], [60.0, 0.5]])
+    u, v, _ = project_ground(pts, pitched)
+    assert ground_points(v, u, pitched) == pytest.approx(pts, abs=1e-9)
+
+
+def _box_of(world: np.ndarray, pose: EgoPose, size_m: tuple[float, float] = (1.8, 1.5)) -> np.ndarray:
+    """The tlwh box of an object of width x height ``size_m`` standing at ``world`` seen from ``pose``."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    d = world - np.array([pose.x, pose.y])
+    base = np.array([[c * d[0] + s * d[1], -s * d[0] + c * d[1]]])
+    u, v, z = project_ground(base, CAM)
+    w, h = CAM.fx * size_m[0] / z[0], CAM.fy * size_m[1] / z[0]
+    return np.array([u[0] - w / 2, v[0] - h, w, h])
+
+
+def test_a_static_object_is_moved_and_scaled_onto_its_next_box() -> None:
+    """Driving 1 m forward while turning 0.02 rad left: the parked car 12 m ahead, 3 m right, lands on its new
+    box exactly (centre column, foot row, size); velocities scale by the depth ratio."""
+    world = np.array([12.0, -3.0])
+    before, now = EgoPose(0.0, 0.0, 0.0, 0.0), EgoPose(0.1, 1.0, 0.0, 0.02)
+    b0, b1 = _box_of(world, before), _box_of(world, now)
+    mean = np.array([[b0[0] + b0[2] / 2, b0[1] + b0[3] / 2, b0[2], b0[3], 1.0, 1.0, 0.0, 0.0]])
+    out = compensate(mean, world[None], CAM, before, now)
+    expected = [b1[0] + b1[2] / 2, b1[1] + b1[3] / 2, b1[2], b1[3]]
+    assert out[0, :4] == pytest.approx(expected, rel=1e-9)
+    scale = b1[3] / b0[3]
+    assert out[0, 4:6] == pytest.approx([scale, scale]) and scale > 1.0
+
+
+def test_without_a_world_position_only_the_heading_shift() -> None:
+    mean = np.array([[100.0, 200.0, 20.0, 40.0, 0, 0, 0, 0]])
+    out = compensate(mean, np.full((1, 2), np.nan), CAM, EgoPose(0, 0, 0, 0.0), EgoPose(0.1, 5.0, 0, 0.05))
+    assert out[0].tolist() == pytest.approx([100.0 + 320 * 0.05, 200.0, 20.0, 40.0, 0, 0, 0, 0])
+    behind = compensate(mean, np.array([[-5.0, 0.0]]), CAM, EgoPose(0, 0, 0, 0.0), EgoPose(0.1, 0, 0, 0.0))
+    assert behind[0].tolist() == mean[0].tolist()  # a foot point behind the camera: heading term (0) alone
+
+
+def test_the_tracker_follows_a_parked_car_passed_at_speed_only_with_translation() -> None:
+    """1.5 m per frame past a car parked 4 m to the right: its box grows and slides out fast; with the
+    translation term one track follows it to the image edge, with the heading term alone it is lost."""
+    world = np.array([25.0, -4.0])
+    ids = {}
+    for translation in (True, False):
+        cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1,
+                                        fast_confirm_quantile=1.0, report_score_quantile=0.0, safe_distance=100.0,
+                                        ego_motion_translation=translation, report_max_misses=0)
+        tracker = Tracker(cfg)
+        seen = []
+        for k in range(12):
+            pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
+            out = tracker.step(FrameInput(Detections(_box_of(world, pose)[None], np.array([1.0])), camera=CAM,
+                                          ego_pose=pose))
+            seen.append(out[0].track_id if out else None)
+        ids[translation] = seen
+    assert set(ids[True]) == {1}, ids[True]
+    assert len({i for i in ids[False] if i is not None}) > 1, ids[False]
