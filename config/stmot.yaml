@@ -8,6 +8,8 @@ stmot_node:
     preset: default
     # auto: subscribe both camera/image_raw (sensor_msgs/Image) and camera/image_raw/compressed (sensor_msgs/CompressedImage) and keep the one that delivers first; raw or compressed: only that one (start-up only).
     image_transport: auto
+    # Whether to subscribe to the image topics. auto = when the tracker needs pixels (the spatial or temporal feature on) or publish_debug_image is set; true = always; false = never, each detection array is then a frame of its own, with odometry and camera_info alone (start-up only).
+    use_images: auto
     # Reliable QoS for image, detections, camera_info and odom instead of the sensor-data profile (best effort) (start-up only).
     reliable: false
     # Largest stamp difference (s) at which a detection array still pairs with an image.
@@ -65,6 +67,10 @@ stmot_node:
     # safe_distance: 50.0
     # Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the paper; needs camera model and ego pose).
     # ego_motion_compensation: true
+    # With ego_motion_compensation, also move and scale each track's predicted box by the vehicle's translation, projecting its last world foot point from the previous and the current pose (static for one step); false keeps the heading shift alone.
+    # ego_motion_translation: true
+    # Place a labelled detection by its box height and its class's known size (height, and the footprint's centre; stmot_ros.core.ground_position.KITTI_SIZE_PRIORS) where the class has one, instead of by the box foot alone (eqs. 2-3): on KITTI the median distance error of cars within 40 m falls from 13 % to 5 % (docs/calibration.md).
+    # size_priors: false
     # Largest world displacement (m) between a track's last position inside the safe distance and a detection outside it for the track to end there.
     # exit_gate: 3.0
     # Kalman process/initial std of position and size, as a fraction of box height.
@@ -143,3 +149,5 @@ stmot_node:
     # report_score_quantile: 0.35
     # Frames by which the output is held back so that what follows can amend it (near-online): tracks are reported from their first frame once confirmed and short misses are interpolated; 0 is online.
     # output_lag: 0
+    # Settings that differ by class, as a YAML mapping of class id to tracker fields, e.g. '{pedestrian: {min_hits: 2}}'; a class not named uses the other fields. Each class is tracked separately: a detection never extends a track of another class.
+    # class_overrides: ''

@@ -34,6 +34,7 @@ def generate_launch_description() -> LaunchDescription:
         "odom": "/odom",
         "tracks": "/tracks",
         "image_transport": "auto",
+        "use_images": "auto",               # false: detections with odometry and camera_info alone
         "preset": "default",
         "use_sim_time": "false",
         "allow_runtime_changes": "false",
@@ -54,6 +55,7 @@ def generate_launch_description() -> LaunchDescription:
             output="screen",
             parameters=[LaunchConfiguration("params_file"),
                         {"image_transport": LaunchConfiguration("image_transport"),
+                         "use_images": ParameterValue(LaunchConfiguration("use_images"), value_type=str),
                          "preset": LaunchConfiguration("preset"),
                          "allow_runtime_changes": ParameterValue(LaunchConfiguration("allow_runtime_changes"),
                                                                  value_type=bool),

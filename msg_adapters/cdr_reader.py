@@ -191,8 +191,9 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
 
     Boxes are tlwh pixels (from centre/size); a detection is left out when its box is non-finite or not of
     positive size, or its score (``results[0].hypothesis.score``) is not finite; one without results has score 0
-    and class ``""``. ``data`` is not modified. AdapterError, naming the field and its byte offset, when the bytes
-    are not a complete Detection2DArray.
+    and class ``""``. Its class is ``results[0].hypothesis.class_id``; one holding NUL rejects the array (the
+    node publishes each track's class). ``data`` is not modified. AdapterError, naming the field and its byte
+    offset, when the bytes are not a complete Detection2DArray.
     """
     order, body = _open(data, "Detection2DArray")
     end = len(body)
@@ -222,7 +223,10 @@ def detection_rows_from_cdr(data: bytes | bytearray | memoryview) -> tuple[Detec
             score, class_id = 0.0, ""
             for j in range(k):
                 field = "hypothesis.class_id"
+                at = pos + -pos % 4
                 name, pos = _string(body, pos, end, u32)
+                if j == 0 and "\x00" in name:  # the class goes into the tracks, whose encoder cannot write NUL
+                    raise _Bad(at, "contains NUL")
                 field = "hypothesis.score, pose"
                 pos += -pos % 8
                 if pos + 8 + _POSE_WITH_COVARIANCE > end:

@@ -256,6 +256,25 @@ def _infer_info(seq: Path, frame_rate: float | None) -> SequenceInfo:
                         frame_rate_assumed=frame_rate is None)
 
 
+MOT_CLASS = "pedestrian"
+"""The class of MOTChallenge detections without ``det/classes.txt`` (MOT15's 2D benchmark is of pedestrians),
+as the bag conversion labels them by default."""
+
+
+def _read_classes(path: Path, rows: int) -> np.ndarray:
+    """The class id of every ``det.txt`` row: from ``det/classes.txt`` (one per non-blank line, in the same
+    order; written by ``stmot synth``), else :data:`MOT_CLASS` for all. DatasetError when the counts differ."""
+    if not path.is_file():
+        return np.full(rows, MOT_CLASS, dtype=object)
+    try:
+        names = [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DatasetError(f"{path}: cannot read: {exc}") from None
+    if len(names) != rows:
+        raise DatasetError(f"{path}: {len(names)} class ids for the {rows} rows of det.txt (one line per row)")
+    return np.array(names, dtype=object)
+
+
 def _group(arr: np.ndarray, length: int) -> list[np.ndarray]:
     """Rows of ``arr`` per frame 1..length (index i holds frame i + 1)."""
     order = np.argsort(arr[:, 0], kind="stable")
@@ -285,8 +304,12 @@ class MOTSequence:
         info = _read_seqinfo(seq, ini) if ini.is_file() else _infer_info(seq, default_frame_rate)
         det = gt = None
         if (seq / "det" / "det.txt").is_file():
-            groups = _group(read_mot_file(seq / "det" / "det.txt", "det", info.length), info.length)
-            det = {i + 1: Detections(g[:, 2:6].copy(), g[:, 6].copy()) for i, g in enumerate(groups)}
+            rows = read_mot_file(seq / "det" / "det.txt", "det", info.length)
+            labels = _read_classes(seq / "det" / "classes.txt", len(rows))
+            # the row index rides along as a last column, to pick each row's class after grouping
+            groups = _group(np.column_stack([rows, np.arange(len(rows))]), info.length)
+            det = {i + 1: Detections(g[:, 2:6].copy(), g[:, 6].copy(), labels[g[:, -1].astype(np.int64)])
+                   for i, g in enumerate(groups)}
         if (seq / "gt" / "gt.txt").is_file():
             groups = _group(read_mot_file(seq / "gt" / "gt.txt", "gt", info.length), info.length)
             gt = {i + 1: GroundTruth(g[:, 1].astype(np.int64), g[:, 2:6].copy(), g[:, 6] != 0)

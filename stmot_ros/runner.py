@@ -17,6 +17,7 @@ import numpy as np
 
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.fixed_lag import FixedLagOutput
+from stmot_ros.core.multiclass import MultiClassTracker
 from stmot_ros.core.track import TrackOutput
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
 from stmot_ros.errors import DatasetError, ImageError, OutputError
@@ -59,9 +60,11 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
     the sidecar's odometry is placed in time by the frame rate, so a sequence whose frame rate was assumed
     (no ``seqinfo.ini``, none given) raises DatasetError then. An image that is truncated, corrupt or
     undecodable raises ImageError naming the file, or with ``skip_bad_images`` that frame is tracked without
-    image features (motion only), ``on_bad_image(frame, reason)`` is called and the run lists it.
+    image features (motion only), ``on_bad_image(frame, reason)`` is called and the run lists it. The tracker
+    is the node's (:class:`~stmot_ros.core.multiclass.MultiClassTracker`; MOTChallenge detections are unlabelled,
+    one class), so that the node over a bag of the sequence gives these rows.
     """
-    tracker = Tracker(cfg)
+    tracker = MultiClassTracker(cfg)
     lagged: FixedLagOutput[int] = FixedLagOutput.for_config(cfg)
     use_images = needs_images(cfg)
     side = _sidecar(seq) if calibrate else None

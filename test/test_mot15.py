@@ -77,6 +77,20 @@ def test_open_reads_info_detections_and_ground_truth(tmp_path: Path) -> None:
     assert len(gt[2]) == 0 and gt[2].boxes.shape == (0, 4)
 
 
+def test_detections_are_pedestrians_unless_classes_txt_names_each_row(tmp_path: Path) -> None:
+    seq = MOTSequence.open(make_seq(tmp_path / "a"))
+    assert seq.detections[1].labels.tolist() == ["pedestrian", "pedestrian"]
+    unsorted = "3,-1,1,1,2,2,0.5,-1,-1,-1\n1,-1,1,2,10,12,0.9,-1,-1,-1\n\n1,-1,5,6,7,8,0.5,-1,-1,-1\n"
+    path = make_seq(tmp_path / "b", det=unsorted)
+    (path / "det" / "classes.txt").write_text("cyclist\ncar\n\npedestrian\n")  # a line per det.txt row
+    det = MOTSequence.open(path).detections
+    assert det[1].labels.tolist() == ["car", "pedestrian"] and det[3].labels.tolist() == ["cyclist"]
+    np.testing.assert_array_equal(det[1].boxes, [[1, 2, 10, 12], [5, 6, 7, 8]])
+    (path / "det" / "classes.txt").write_text("car\n")
+    with pytest.raises(DatasetError, match=r"classes.txt: 1 class ids for the 3 rows of det.txt"):
+        MOTSequence.open(path).detections
+
+
 def test_ground_truth_absent_is_none(tmp_path: Path) -> None:
     assert MOTSequence.open(make_seq(tmp_path, gt=None)).ground_truth is None
 

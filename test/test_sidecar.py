@@ -114,7 +114,7 @@ def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> N
     seq = MOTSequence.open(mot)
     side = load_sidecar(mot, seq.info.frame_rate)
     assert side is not None
-    tracker = Tracker(preset("vehicle").replace(spatial=False))
+    tracker = Tracker(preset("vehicle").replace(spatial=False, safe_distance=50.0, size_priors=False))  # the foot
     exits = []
     for k in seq.frames():
         tracker.step(FrameInput(seq.detections[k], None, side.camera, side.pose(k)))

@@ -49,7 +49,7 @@ from stmot_ros.bags.odom import frame_poses, read_odom_csv
 from stmot_ros.bags.source import Source, compressed_format, image_size, open_source
 from stmot_ros.bags.writer import BagWriter
 from stmot_ros.errors import DatasetError, ImageError
-from stmot_ros.mot15 import decode_image, find_sequences
+from stmot_ros.mot15 import MOT_CLASS, decode_image, find_sequences
 
 NS = 1_000_000_000
 DEFAULT_START_NS = 1_420_070_400 * NS  # 2015-01-01T00:00:00Z (the year of MOT15)
@@ -62,7 +62,7 @@ class ConvertOptions:
     raw: bool = False                   # /camera/image_raw bgr8 instead of the passed-through JPEG/PNG
     camera_file: Path | None = None     # ROS camera_calibration YAML; else CameraCalibration.from_fov
     hfov_deg: float = DEFAULT_HFOV_DEG  # assumed horizontal field of view without camera_file
-    class_id: str = "pedestrian"        # results[0].hypothesis.class_id of detections and ground truth
+    class_id: str = MOT_CLASS           # results[0].hypothesis.class_id of detections and ground truth
     odom_csv: Path | None = None        # t,x,y,yaw poses (s since frame 1, m, rad); else stationary
     mount_height: float = 1.5           # camera above base_link (m)
     pitch_deg: float = 0.0              # camera pitch, positive looking down (deg)

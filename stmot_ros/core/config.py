@@ -8,7 +8,8 @@ ROS node can declare each field once as a parameter with a description and a ran
 * ``near-online`` — the default's association with the output of each frame held back ``output_lag`` = 5
   frames, so that confirmed tracks are back-filled and short misses interpolated (see :mod:`fixed_lag`); for
   offline work and for users who accept the delay.
-* ``vehicle`` — tuned on the synthetic driving scene (fast image motion from ego motion, calibrated scores).
+* ``vehicle`` — a camera on a moving car with several classes: tuned on the synthetic driving scene and the
+  shared KITTI sequences (ego motion, safe distance 80 m, class size priors, per-class confirmation).
 * ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
   (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
   confidence threshold, no IoU term, no second pass, no adaptive score threshold.
@@ -322,10 +323,15 @@ PRESETS: dict[str, dict[str, Any]] = {
     # backfilling confirmed tracks makes a stricter confirmation free: min_hits 6 without the fast path
     "near-online": {"output_lag": 5, "min_hits": 6, "fast_confirm_quantile": 1.0},
     "vehicle": {
-        # tuned on the synthetic driving scene (stmot synth): ego motion makes image motion fast, detector
-        # scores are calibrated in [0, 1], boxes are tight; scores in docs/synth.md
+        # a camera on a moving car, several classes: tuned on the synthetic driving scene (stmot synth) and
+        # on the shared KITTI sequences; scores in docs/synth.md and docs/kitti.md. Image motion is fast
+        # (ego motion), boxes are tight. The detector's score threshold is not here: it is in the detector's
+        # units (e.g. config/kitti_pointrcnn.yaml)
+        "safe_distance": 80.0,  # the stopping distance from about 100 km/h; 50 m drops cars a camera tracks
+        "size_priors": True,  # place labelled boxes by class height and footprint (docs/calibration.md)
+        "nms_iou": 0.6,  # cars parked in a row overlap in the image
         "std_position": 0.05,
-        "std_velocity": 0.02,
+        "std_velocity": 0.05,
         "min_hits": 2,
         "high_score_quantile": 0.0,
         "low_score_quantile": 0.0,
@@ -333,6 +339,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "report_score_quantile": 0.0,
         "report_max_misses": 0,
         "report_detection_box": True,
+        # pedestrians are detected less steadily than cars: confirm later, bridge short misses
+        "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2}},
     },
     "paper": {
         # one fixed confidence threshold, NMS, Kalman search circle, fused spatial + temporal similarity,

@@ -2,7 +2,9 @@
 
 :class:`FrameAssembler` pairs each detection array with its image (:class:`~stmot_ros.node.sync.StampSynchronizer`:
 the same stamp or the nearest within ``sync_slop``), holds each pair until its calibration inputs are there, and
-hands the frames over in stamp order (``on_frame``):
+hands the frames over in stamp order (``on_frame``). Without images (``images=False``: the node's
+``use_images``) each detection array is a frame of its own, its image None, and goes through the same odometry
+wait and restart rules:
 
 * **The odometry wait.** With calibration on, a frame waits up to ``odom_wait`` s (``clock``) for an odometry
   sample at or after its stamp, so that its ego pose is interpolated (eq. 1) rather than extrapolated. The first
@@ -50,14 +52,16 @@ class FrameAssembler(Generic[I, D]):
     message stamped ``stamp_ns``."""
 
     def __init__(self, settings: NodeSettings, calibration: CalibrationInputs, stats: NodeStats,
-                 on_frame: Callable[[int, I, D], None], on_restart: Callable[[str, int], None],
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 on_frame: Callable[[int, I | None, D], None], on_restart: Callable[[str, int], None],
+                 clock: Callable[[], float] = time.monotonic, images: bool = True) -> None:
+        """``images``: whether detection arrays pair with images; without, ``on_frame`` gets None for the image."""
         self._sync: StampSynchronizer[I, D] = StampSynchronizer(int(settings.sync_slop * NS_PER_S),
                                                                 settings.sync_queue)
+        self.images = images
         self._settings = settings
         self._calibration, self._stats = calibration, stats
         self._on_frame, self._on_restart, self._clock = on_frame, on_restart, clock
-        self._waiting: deque[tuple[int, I, D, float]] = deque()  # paired frames and their deadlines (clock s)
+        self._waiting: deque[tuple[int, I | None, D, float]] = deque()  # paired frames and their deadlines (clock s)
         self._last_frame_ns: int | None = None
         self._restart: tuple[int, float] | None = None  # (newest stamp since a restart, end of the grace period)
         self._first_wait_over = False  # a frame waited odom_wait in vain for the first camera_info or odometry
@@ -82,14 +86,16 @@ class FrameAssembler(Generic[I, D]):
         return len(self._waiting)
 
     def add_image(self, stamp_ns: int, image: I) -> None:
-        """Offer an image; the frames it completes and may go are handed over."""
-        if self._admit(stamp_ns):
+        """Offer an image; the frames it completes and may go are handed over (ignored without images)."""
+        if self.images and self._admit(stamp_ns):
             self._hold(self._sync.add_image(stamp_ns, image))
 
     def add_detections(self, stamp_ns: int, detections: D) -> None:
-        """Offer a detection array; the frames it completes and may go are handed over."""
+        """Offer a detection array; the frames it completes (without images: its own) and may go are handed
+        over."""
         if self._admit(stamp_ns):
-            self._hold(self._sync.add_detections(stamp_ns, detections))
+            self._hold(self._sync.add_detections(stamp_ns, detections) if self.images
+                       else self._sync.add_alone(stamp_ns, detections))
 
     def _admit(self, stamp: int) -> bool:
         """Restart detection: False for a straggler of the stream before a restart."""
@@ -112,7 +118,7 @@ class FrameAssembler(Generic[I, D]):
                 self._restart = (max(newest, stamp), until)
         return True
 
-    def _hold(self, pairs: list[tuple[int, I, D]]) -> None:
+    def _hold(self, pairs: list[tuple[int, I, D]] | list[tuple[int, None, D]]) -> None:
         deadline = self._clock() + self._settings.odom_wait
         for stamp_ns, image, detections in pairs:
             self._waiting.append((stamp_ns, image, detections, deadline))

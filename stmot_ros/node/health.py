@@ -8,7 +8,8 @@ order of precedence:
 1. another node publishing the node's tracks topic (the node started twice): ERROR, naming them;
 2. peers with incompatible QoS: WARN (ERROR if the rules below say so), naming topic and peer, first;
 3. no input at all: OK while waiting for the first frame, WARN once frames came;
-4. images without detections or detections without images: ERROR, saying which topic to check;
+4. images without detections or detections without images: ERROR, saying which topic to check (not when the
+   node runs without images: detection arrays are then its frames);
 5. every recent image, or every recent detection array, rejected: ERROR with the reason;
 6. WARN, each that applies: overloaded (the frames' processing time above the source's frame period, or frames
    dropped for waiting too long), with the figures; processing p99 above ``max_processing_ms``; some recent
@@ -28,13 +29,14 @@ from stmot_ros.node.sync import SyncCounters
 
 def diagnostic_values(stats: NodeStats, pairing: SyncCounters, now: float, *, live_tracks: int, output_lag: int,
                       waiting_frames: int, calibrated: bool, qos_incompatible: int, tracks_publishers: int,
-                      odom_silent_s: float = math.inf) -> dict[str, object]:
+                      odom_silent_s: float = math.inf, use_images: bool = True) -> dict[str, object]:
     """The key/value pairs of the node's DiagnosticStatus (``now``: monotonic s, for the input rates;
-    ``odom_silent_s``: seconds since the last odometry, inf when none came)."""
+    ``odom_silent_s``: seconds since the last odometry, inf when none came; ``use_images``: whether the node
+    subscribes to images)."""
     values: dict[str, object] = {f"rate_{k}_hz": m.rate(now) for k, m in sorted(stats.rates.items())}
     period = stats.period.seconds()
     recent = stats.recent_processing_ms()
-    values.update(frames=stats.frames, live_tracks=live_tracks,
+    values.update(use_images=use_images, frames=stats.frames, live_tracks=live_tracks,
                   processing_p50_ms=stats.processing_ms.p(50), processing_p99_ms=stats.processing_ms.p(99),
                   latency_p50_ms=stats.latency_ms.p(50), latency_p99_ms=stats.latency_ms.p(99),
                   recent_processing_ms=math.nan if recent is None else recent,
@@ -56,9 +58,10 @@ def diagnostic_values(stats: NodeStats, pairing: SyncCounters, now: float, *, li
 
 def status(values: dict[str, object], settings: NodeSettings, stats: NodeStats, qos_lines: Sequence[str] = (),
            duplicate: str | None = None, calibration_missing: str | None = None) -> tuple[str, str]:
-    """(level OK/WARN/ERROR, message) of the node from its ``values`` and ``stats``, the lines naming peers with
-    incompatible QoS, the line naming the publishers of its tracks topic when there are several, and what
-    calibration lacks before any frame (``calibration_missing``, e.g. "no camera_info")."""
+    """(level OK/WARN/ERROR, message) of the node from its ``values`` (``use_images`` among them: True when
+    absent) and ``stats``, the lines naming peers with incompatible QoS, the line naming the publishers of its
+    tracks topic when there are several, and what calibration lacks before any frame (``calibration_missing``,
+    e.g. "no camera_info")."""
     level, message = _input_health(values, settings, stats, calibration_missing)
     if qos_lines:  # first, as the likely cause of what else is wrong
         message = "; ".join(qos_lines) + ("" if level == "OK" else f"; {message}")
@@ -85,7 +88,7 @@ def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats
     # one message only, which has no rate but is not missing
     if rates.get("rate_image_hz", 0.0) > 0 and not _received(stats, "detections"):
         return "ERROR", "images arrive but no detections: check the detections topic"
-    if rates.get("rate_detections_hz", 0.0) > 0 and not _received(stats, "image"):
+    if v.get("use_images", True) and rates.get("rate_detections_hz", 0.0) > 0 and not _received(stats, "image"):
         return "ERROR", "detections arrive but no images: check the image topic and image_transport"
     if errors:
         return "ERROR", "; ".join(errors)

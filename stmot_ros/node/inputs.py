@@ -151,10 +151,21 @@ class InputReader:
         return rows.stamp_ns, ParsedDetections(rows, bad)
 
     def tracker_detections(self, parsed: ParsedDetections) -> Detections:
-        """The tracker's input of a frame's detections; the boxes left out are counted (``bad_boxes``) and warned
-        about now, when the frame is processed."""
+        """The tracker's input of a frame's detections, each with its class id (``results[0].hypothesis.class_id``)
+        as its label; an array whose detections all have none (``""`` or no result) is unlabelled (labels None).
+        The boxes left out are counted (``bad_boxes``) and warned about now, when the frame is processed."""
         rows, bad = parsed
         if bad:
             self._stats.drop("bad_boxes", bad)
             self._log.warning("boxes", f"{bad} detection(s) with non-finite or non-positive boxes dropped")
-        return Detections(rows.boxes, rows.scores)
+        return Detections(rows.boxes, rows.scores, labels_of(rows.class_ids))
+
+
+def labels_of(class_ids: tuple[str, ...]) -> np.ndarray | None:
+    """The tracker's labels (an (N,) object array of str) of an array's class ids; None when none has one. In an
+    array where some have one, those without are the class ``""`` (published with the node's ``class_id``)."""
+    if not any(class_ids):
+        return None
+    labels = np.empty(len(class_ids), dtype=object)
+    labels[:] = class_ids
+    return labels

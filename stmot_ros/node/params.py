@@ -33,6 +33,7 @@ class NodeSettings:
 
     preset: str = "default"
     image_transport: str = "auto"
+    use_images: str = "auto"
     reliable: bool = False
     sync_slop: float = 0.0
     sync_queue: int = 30
@@ -60,6 +61,10 @@ NODE_SPECS: dict[str, FieldSpec] = {
     "image_transport": FieldSpec("auto: subscribe both camera/image_raw (sensor_msgs/Image) and "
                                  "camera/image_raw/compressed (sensor_msgs/CompressedImage) and keep the one that "
                                  "delivers first; raw or compressed: only that one (start-up only)."),
+    "use_images": FieldSpec("Whether to subscribe to the image topics. auto = when the tracker needs pixels (the "
+                            "spatial or temporal feature on) or publish_debug_image is set; true = always; false = "
+                            "never, each detection array is then a frame of its own, with odometry and camera_info "
+                            "alone (start-up only)."),
     "reliable": FieldSpec("Reliable QoS for image, detections, camera_info and odom instead of the sensor-data "
                           "profile (best effort) (start-up only)."),
     "sync_slop": FieldSpec("Largest stamp difference (s) at which a detection array still pairs with an image.",
@@ -100,7 +105,9 @@ NODE_SPECS: dict[str, FieldSpec] = {
 }
 
 IMAGE_TRANSPORTS = ("auto", "raw", "compressed")
-STARTUP_ONLY = frozenset({"preset", "image_transport", "reliable", "camera_from_tf", "prefault_mb",
+USE_IMAGES = ("auto", "true", "false")
+TEXT_OR_BOOL = frozenset({"use_images"})  # a text parameter whose "true"/"false" ROS hands over as a bool
+STARTUP_ONLY = frozenset({"preset", "image_transport", "use_images", "reliable", "camera_from_tf", "prefault_mb",
                           "diagnostics_period", "allow_runtime_changes"})
 RUNTIME_TUNABLE = frozenset({"publish_markers", "publish_debug_image", "max_processing_ms", "flush_timeout"})
 _NODE_FIELDS = {f.name: f for f in fields(NodeSettings)}
@@ -112,11 +119,22 @@ def read_only(name: str, allow_runtime_changes: bool) -> bool:
     return name in STARTUP_ONLY or not (allow_runtime_changes or name in RUNTIME_TUNABLE)
 
 
+def uses_images(settings: NodeSettings, config: TrackerConfig) -> bool:
+    """Whether the node subscribes to images: ``use_images`` true, or auto and the tracker config has an image
+    feature on (spatial or temporal: the motion term needs boxes only) or the debug image is asked for."""
+    if settings.use_images != "auto":
+        return settings.use_images == "true"
+    return config.spatial or config.temporal or settings.publish_debug_image
+
+
 def _descriptor(name: str, spec: FieldSpec, kind: type, allow_runtime_changes: bool) -> Any:
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
     desc = ParameterDescriptor(name=name, description=spec.description,
                                read_only=read_only(name, allow_runtime_changes))
+    if name in TEXT_OR_BOOL:
+        desc.dynamic_typing = True
+        desc.additional_constraints = "auto, true or false"
     low = -1e300 if spec.low is None else spec.low
     high = 1e300 if spec.high is None else spec.high
     if kind is float:
@@ -162,6 +180,8 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
         kind = type(_NODE_FIELDS[name].default)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        if name in TEXT_OR_BOOL and isinstance(value, bool):
+            value = "true" if value else "false"
         if kind is bool and not isinstance(value, bool) or kind is str and not isinstance(value, str) or \
                 kind in (int, float) and (isinstance(value, bool) or not isinstance(value, kind)):
             raise ConfigError(f"parameter {name}: expected {kind.__name__}, got {value!r}")
@@ -174,6 +194,8 @@ def node_settings(values: dict[str, Any]) -> NodeSettings:
     if settings.image_transport not in IMAGE_TRANSPORTS:
         raise ConfigError(f"parameter image_transport: {settings.image_transport!r} is not one of "
                           f"{', '.join(IMAGE_TRANSPORTS)}")
+    if settings.use_images not in USE_IMAGES:
+        raise ConfigError(f"parameter use_images: {settings.use_images!r} is not one of {', '.join(USE_IMAGES)}")
     if settings.preset not in PRESETS:
         raise ConfigError(f"parameter preset: {settings.preset!r} is not one of {', '.join(PRESETS)}")
     if "\x00" in settings.class_id:  # a ROS string ends at NUL: the tracks encoder rejects it

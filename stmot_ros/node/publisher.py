@@ -3,8 +3,10 @@
 :class:`TrackPublisher` turns a frame's track outputs into
 
 * the ``tracks`` message, CDR bytes from :class:`msg_adapters.cdr.Detection2DArrayEncoder` (the image's header,
-  ``id`` = track id, ``results[0]`` = (``class_id``, score), the world position in ``results[0].pose`` when
-  calibrated), one encoder per (frame id, class id);
+  ``id`` = track id, ``results[0]`` = (class id, score), the world position in ``results[0].pose`` when
+  calibrated), one encoder per (frame id, ``class_id``); the class id of a track is its own (the class of its
+  detections), the ``class_id`` parameter for a track of unlabelled detections (or of detections without one
+  in an array where others have one);
 * ``tracks/markers`` (with ``publish_markers``): a marker per placed track in the odometry frame, and a DELETE
   marker for each track published before that is no longer alive;
 * ``tracks/image`` (with ``publish_debug_image``): the image with the tracks drawn (:func:`stmot_ros.draw.draw_tracks`),
@@ -48,16 +50,19 @@ class TrackPublisher:
 
     def publish(self, frame: FrameMeta, outputs: Sequence[Any], live_ids: Callable[[], set[int]]) -> None:
         """Publish a frame's outputs (:class:`~stmot_ros.core.fixed_lag.TrackOutput`: ``track_id``, ``box`` tlwh
-        px, ``score``, ``world_xy`` m or None); ``live_ids()`` gives the ids of the tracks still alive."""
+        px, ``score``, ``world_xy`` m or None, ``label`` class id or None); ``live_ids()`` gives the ids of the
+        tracks still alive."""
         stamp_ns, frame_id, image = frame
         lag = self._now_ns() - stamp_ns
         if 0 <= lag < MAX_LATENCY_NS:
             self._stats.latency_ms.add(lag / 1e6)
         s = self.settings
         boxes = np.array([o.box for o in outputs]).reshape(-1, 4)
+        labels = [o.label for o in outputs]
+        classes = [label or s.class_id for label in labels] if any(labels) else None
         self._tracks(self.encoder(frame_id).encode(stamp_ns, boxes, [o.score for o in outputs],
                                                    [o.track_id for o in outputs],
-                                                   positions=[o.world_xy for o in outputs]))
+                                                   positions=[o.world_xy for o in outputs], class_ids=classes))
         if s.publish_markers:
             live = live_ids()
             placed = [(o.track_id, o.world_xy) for o in outputs if o.world_xy is not None]

@@ -4,7 +4,8 @@ Pure Python, no ROS: the node feeds it (stamp in integer nanoseconds, payload) f
 and gets back pairs in stamp order. A detection array pairs with the image of the same stamp, or the nearest
 one within ``slop_ns``. Buffers are bounded; a message that can no longer be paired — older than the newest
 paired stamp, or older than the newest stamp seen on the other stream by more than the slop — is dropped and
-counted. Frames are released strictly in increasing stamp order.
+counted. Frames are released strictly in increasing stamp order. Without an image stream
+(:meth:`StampSynchronizer.add_alone`) each detection array is a frame of its own, in the same order.
 """
 from __future__ import annotations
 
@@ -83,6 +84,15 @@ class StampSynchronizer(Generic[A, B]):
         if not self._dets.add(stamp_ns, dets):
             self.counters.overflow += 1
         return self._match()
+
+    def add_alone(self, stamp_ns: int, dets: B) -> list[tuple[int, None, B]]:
+        """With no image stream: a detection array is a frame by itself, released at once (counted as paired)
+        unless it is late (not newer than the last frame released)."""
+        if self._is_late(stamp_ns):
+            return []
+        self._last_released = stamp_ns
+        self.counters.paired += 1
+        return [(stamp_ns, None, dets)]
 
     def _is_late(self, stamp_ns: int) -> bool:
         if self._last_released is not None and stamp_ns <= self._last_released:

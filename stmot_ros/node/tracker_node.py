@@ -4,7 +4,8 @@ Subscribes (all names relative, remappable; the defaults are the topics ``stmot 
 write): ``camera/image_raw`` (sensor_msgs/Image) and ``<camera/image_raw>/compressed``
 (sensor_msgs/CompressedImage: the resolved image topic + ``/compressed``, as image_transport names it, so one
 remap moves both). With ``image_transport:=auto`` (default) both, until the first image arrives on one of them,
-which is kept; ``raw`` or ``compressed`` subscribe to that one only. ``detections``
+which is kept; ``raw`` or ``compressed`` subscribe to that one only; with no images (``use_images``, see
+:func:`~stmot_ros.node.params.uses_images`) neither, and each detection array is a frame of its own. ``detections``
 (vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry);
 ``/tf_static`` (with ``camera_from_tf``). Publishes: ``tracks`` (vision_msgs/Detection2DArray), ``tracks/markers``
 (visualization_msgs/MarkerArray), ``tracks/image`` (sensor_msgs/Image, with ``publish_debug_image``) and
@@ -73,6 +74,7 @@ class StmotNode(Node):
         super().__init__("stmot_node", **kwargs)
         self.settings, config = params.declare(self)
         s, log = self.settings, self.get_logger()
+        self.use_images = params.uses_images(s, config)  # start-up only: the subscriptions are made once
         from diagnostic_msgs.msg import DiagnosticArray
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import CameraInfo, CompressedImage, Image
@@ -99,18 +101,18 @@ class StmotNode(Node):
         self._pipeline = TrackingPipeline(config, self._inputs, self._calibration, self.stats,
                                           self._publisher.publish, lambda: self.settings.publish_debug_image)
         self._assembler: FrameAssembler[DecodedImage, ParsedDetections] = FrameAssembler(
-            s, self._calibration, self.stats, self._process, self._restart)
+            s, self._calibration, self.stats, self._process, self._restart, images=self.use_images)
 
         in_qos = QoSProfile(depth=max(10, s.sync_queue), reliability=ReliabilityPolicy.RELIABLE) if s.reliable \
             else qos_profile_sensor_data
         image_topic = self.resolve_topic_name(IMAGE_TOPIC)
         self._transport: str | None = None if s.image_transport == "auto" else s.image_transport
         self._image_subs: dict[str, Any] = {}
-        if s.image_transport in ("auto", "compressed"):
+        if self.use_images and s.image_transport in ("auto", "compressed"):
             self._image_subs["compressed"] = self._subscribe(
                 CompressedImage, image_topic + "/compressed",
                 lambda raw, info: self._on_image(raw, info, "compressed"), in_qos, raw=True)
-        if s.image_transport in ("auto", "raw"):
+        if self.use_images and s.image_transport in ("auto", "raw"):
             self._image_subs["raw"] = self._subscribe(Image, image_topic,
                                                       lambda raw, info: self._on_image(raw, info, "raw"),
                                                       in_qos, raw=True)
@@ -138,7 +140,9 @@ class StmotNode(Node):
         self.create_timer(min(FLUSH_POLL_S, max(s.odom_wait / 4, 0.005)), self._on_poll, clock=steady)
         self.add_pre_set_parameters_callback(self._refuse_read_only)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        log.info(f"tracking {self._image_topics()} + {self._det_sub.topic_name} -> {self._pub_tracks.topic_name} "
+        inputs = f"{self._image_topics()} + {self._det_sub.topic_name}" if self.use_images else \
+            f"{self._det_sub.topic_name} without images (use_images {s.use_images})"
+        log.info(f"tracking {inputs} -> {self._pub_tracks.topic_name} "
                  f"({'reliable' if s.reliable else 'sensor-data'} QoS, slop {s.sync_slop} s, preset {s.preset}, "
                  f"output lag {config.output_lag} frames)")
         if s.allow_runtime_changes:
@@ -193,7 +197,7 @@ class StmotNode(Node):
         if got is not None:
             self._assembler.add_detections(*got)
 
-    def _process(self, stamp_ns: int, image: DecodedImage, detections: ParsedDetections) -> None:
+    def _process(self, stamp_ns: int, image: DecodedImage | None, detections: ParsedDetections) -> None:
         self._pipeline.process(stamp_ns, image, detections)
         self._busy_end_ns = time.time_ns()  # what was received before waited behind this frame
 
@@ -213,7 +217,8 @@ class StmotNode(Node):
     def _say_waiting(self) -> None:
         """Once, a second after start-up: what the node still waits for, if nothing came."""
         self._waiting_timer.cancel()
-        missing = [what for key, what in (("image", self._image_topics()), ("detections", self._det_sub.topic_name))
+        wanted = [("image", self._image_topics())] if self.use_images else []
+        missing = [what for key, what in (*wanted, ("detections", self._det_sub.topic_name))
                    if key not in self.stats.rates]
         if missing:
             self.get_logger().info(f"waiting for input on {' and '.join(missing)}")
@@ -274,7 +279,7 @@ class StmotNode(Node):
                                    waiting_frames=self._assembler.waiting, calibrated=calibration.calibrated,
                                    qos_incompatible=len(graph.qos_lines),
                                    tracks_publishers=len(graph.tracks_publishers),
-                                   odom_silent_s=calibration.odometry_silent_s())
+                                   odom_silent_s=calibration.odometry_silent_s(), use_images=self.use_images)
         level, message = status(values, self.settings, self.stats, graph.qos_lines, graph.duplicate,
                                 calibration.missing())
         self._pub_diag.publish(diagnostic_array(self._factory, self.get_clock().now().nanoseconds,

@@ -1,10 +1,13 @@
 """One frame through the tracker and the output lag, in the node (no ROS imports).
 
-:class:`TrackingPipeline` runs the tracker on each frame the assembler hands over, with the camera model and
-ego pose of its stamp, and passes each frame's tracks on (``publish``) once the output lag lets it go
-(:mod:`stmot_ros.core.fixed_lag`: at once when ``output_lag`` is 0, that many frames later otherwise, with the
-frame's own stamp). When no frame comes for ``flush_timeout`` s the frames held back go out; a stream that then
-resumes counts an early flush (those frames had less look-ahead).
+:class:`TrackingPipeline` runs the tracker (:class:`~stmot_ros.core.multiclass.MultiClassTracker`: one tracker
+per class id of the detections, ids unique over all; unlabelled detections are one class) on each frame the
+assembler hands over, with the camera model and ego pose of its stamp, and passes each frame's tracks on
+(``publish``) once the output lag lets it go (:mod:`stmot_ros.core.fixed_lag`: at once when ``output_lag`` is
+0, that many frames later otherwise, with the frame's own stamp). When no frame comes for ``flush_timeout`` s
+the frames held back go out; a stream that then resumes counts an early flush (those frames had less
+look-ahead). A frame without an image (the node runs without images) is tracked without the image features, in
+the frame of its detection array's header.
 """
 from __future__ import annotations
 
@@ -17,7 +20,8 @@ from stmot_ros.core.calibration import CameraModel, EgoPose
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections
 from stmot_ros.core.fixed_lag import FixedLagOutput
-from stmot_ros.core.tracker import FrameInput, Tracker
+from stmot_ros.core.multiclass import MultiClassTracker
+from stmot_ros.core.tracker import FrameInput
 from stmot_ros.node.inputs import DecodedImage, ParsedDetections
 from stmot_ros.node.stats import NodeStats
 
@@ -56,7 +60,7 @@ class TrackingPipeline:
                  clock: Callable[[], float] = time.monotonic) -> None:
         """``keep_image()``: whether a frame's image goes on with its tracks (for the debug image); ``clock``:
         monotonic s, for the flush timeout."""
-        self.tracker = Tracker(config)
+        self.tracker = MultiClassTracker(config)
         self._lagged: FixedLagOutput[FrameMeta] = FixedLagOutput.for_config(config)
         self._detections, self._calibration, self._stats = detections, calibration, stats
         self._publish, self._keep_image, self._clock = publish, keep_image, clock
@@ -72,34 +76,41 @@ class TrackingPipeline:
         """Frames the output is held back."""
         return self._lagged.lag
 
-    def process(self, stamp_ns: int, image: DecodedImage, parsed: ParsedDetections) -> None:
-        """Track one frame and publish what the output lag releases. A frame whose image did not decode is
-        dropped (``bad_image``) when the tracker's features need the pixels."""
+    def process(self, stamp_ns: int, image: DecodedImage | None, parsed: ParsedDetections) -> None:
+        """Track one frame (``image`` None: the node runs without images) and publish what the output lag
+        releases. A frame whose image did not decode is dropped (``bad_image``) when the tracker's features need
+        the pixels."""
         t0 = time.perf_counter()
-        pixels = image.pixels
+        pixels = None if image is None else image.pixels
         cfg = self.tracker.config
-        if pixels is None and (cfg.spatial or cfg.temporal):
+        if image is not None and pixels is None and (cfg.spatial or cfg.temporal):
             self._stats.drop("bad_image")
             return
         dets = self._detections.tracker_detections(parsed)
+        if not len(dets) and dets.labels is None and any(c is not None for c in self.tracker.classes):
+            # an empty array says no class: in a labelled stream it is no detection of any class, not the start
+            # of an unlabelled one
+            dets = Detections(dets.boxes, dets.scores, np.empty(0, dtype=object))
         camera, pose = self._calibration.inputs(stamp_ns)
         self.tracker.step(FrameInput(dets, pixels, camera, pose))
         if self._flushed:
             self._stats.early_flushes += 1
             self._flushed = False
-        frame = FrameMeta(stamp_ns, image.frame_id, pixels if self._keep_image() else None)
+        frame_id = parsed.rows.frame_id if image is None else image.frame_id
+        frame = FrameMeta(stamp_ns, frame_id, pixels if self._keep_image() else None)
         for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs, self.live_ids)
         self._last_frame = self._clock()
-        self._stats.processed(1000.0 * (time.perf_counter() - t0 + image.decode_s))
+        self._stats.processed(1000.0 * (time.perf_counter() - t0 + (0.0 if image is None else image.decode_s)))
 
     def live_ids(self) -> set[int]:
-        """Ids of the tracks alive in the tracker or held back by the output lag."""
-        return {t.track_id for t in self.tracker.live_tracks()} | self._lagged.pending_ids()
+        """Ids of the tracks alive in the tracker (its snapshots after the last frame: ids unique over the
+        classes) or held back by the output lag."""
+        return {s.track_id for s in self.tracker.last_snapshots} | self._lagged.pending_ids()
 
     def confirmed_tracks(self) -> int:
-        """Confirmed tracks alive in the tracker."""
-        return sum(1 for t in self.tracker.live_tracks() if t.is_confirmed)
+        """Confirmed tracks alive in the tracker after the last frame."""
+        return sum(1 for s in self.tracker.last_snapshots if s.confirmed)
 
     def flush(self) -> None:
         """Publish every frame held back by the output lag."""

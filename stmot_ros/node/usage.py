@@ -18,20 +18,22 @@ USAGE = """\
 usage: stmot node [-h] [--ros-args [-p NAME:=VALUE ...] [-r FROM:=TO ...] [--params-file FILE]]
        (ros2 run stmot_ros stmot_node [...] on a ROS install: the same arguments)
 
-The tracking node: pairs each detection array with its image, tracks (the core tracker of `stmot track`),
-and publishes the tracks. Ends with exit code 0 on SIGINT or SIGTERM; a bad parameter is one line and exit
-code 2. See docs/node.md.
+The tracking node: pairs each detection array with its image (or, with no images, takes each array as a
+frame), tracks each class apart (the core tracker of `stmot track`), and publishes the tracks with their
+class. Ends with exit code 0 on SIGINT or SIGTERM; a bad parameter is one line and exit code 2. See
+docs/node.md.
 """
 
 TOPICS = [  # (direction, relative name, type, what)
-    ("subscribes", "camera/image_raw", "sensor_msgs/Image", "bgr8, rgb8 or mono8"),
+    ("subscribes", "camera/image_raw", "sensor_msgs/Image", "bgr8, rgb8 or mono8 (with use_images)"),
     ("subscribes", "camera/image_raw/compressed", "sensor_msgs/CompressedImage",
      "the image topic + /compressed (image_transport auto: the first to deliver is kept)"),
-    ("subscribes", "detections", "vision_msgs/Detection2DArray", "paired with the image of the same stamp"),
+    ("subscribes", "detections", "vision_msgs/Detection2DArray", "with the image of the same stamp; class = "
+     "results[0].hypothesis.class_id"),
     ("subscribes", "camera/camera_info", "sensor_msgs/CameraInfo", "calibration"),
     ("subscribes", "odom", "nav_msgs/Odometry", "ego pose for world placement and the safe distance"),
     ("subscribes", "/tf_static", "tf2_msgs/TFMessage", "camera mount (camera_from_tf)"),
-    ("publishes", "tracks", "vision_msgs/Detection2DArray", "id = track id, results[0] = (class_id, score)"),
+    ("publishes", "tracks", "vision_msgs/Detection2DArray", "id = track id, results[0] = (its class, score)"),
     ("publishes", "tracks/markers", "visualization_msgs/MarkerArray", "in the odom frame (publish_markers)"),
     ("publishes", "tracks/image", "sensor_msgs/Image", "the image with the tracks (publish_debug_image)"),
     ("publishes", "/diagnostics", "diagnostic_msgs/DiagnosticArray", "every diagnostics_period"),

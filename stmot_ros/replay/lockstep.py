@@ -34,7 +34,7 @@ try:
 except ImportError:  # rclpy before 7.1.4
     _OutputExecutor = SingleThreadedExecutor
 
-LOCKSTEP_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed")
+LOCKSTEP_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed", "/detections")  # the last: no images
 OUTPUT_DEPTH = 100  # history of the output subscription: outputs taken lazily must not be overwritten
 
 

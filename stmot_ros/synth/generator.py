@@ -234,7 +234,8 @@ def _write(o: SynthOptions, writer: BagWriter, mot: MotFolder, builder: FrameBui
             (c_det, encode_detections(enc, stamp, det_boxes, det_scores, det_classes)),
             (c_gt, encode_detections(enc, stamp, gt_boxes, np.ones(len(sel)), tuple(truth.kinds[i] for i in sel),
                                      [str(i) for i in ids.tolist()], world))])
-        mot.add_frame(k + 1, det_boxes, det_scores, ids, gt_boxes, world, frame_json(truth, dets.sources[keep]))
+        mot.add_frame(k + 1, det_boxes, det_scores, ids, gt_boxes, world, frame_json(truth, dets.sources[keep]),
+                      det_classes)
         gt_rows += len(sel)
         det_rows += len(det_scores)
         if on_frame is not None:

@@ -78,6 +78,7 @@ class MotFolder:
         for sub in ("det", "gt") + (("img1",) if images else ()):
             (self.tmp / sub).mkdir()
         self._det = (self.tmp / "det" / "det.txt").open("w", encoding="utf-8")
+        self._classes = (self.tmp / "det" / "classes.txt").open("w", encoding="utf-8")
         self._gt = (self.tmp / "gt" / "gt.txt").open("w", encoding="utf-8")
         self._scene = (self.tmp / "scene.json").open("w", encoding="utf-8")
         head = json.dumps(scene_header, separators=(",", ":"), allow_nan=False)
@@ -88,9 +89,11 @@ class MotFolder:
         (self.tmp / "img1" / f"{frame:06d}.jpg").write_bytes(jpeg)
 
     def add_frame(self, frame: int, det_boxes: np.ndarray, det_scores: np.ndarray, gt_ids: np.ndarray,
-                  gt_boxes: np.ndarray, gt_world: np.ndarray, scene_frame: dict[str, Any]) -> None:
-        """Rows of one frame (boxes already rounded to 0.01 px, scores to 1e-4: what the bag carries) and its
-        scene.json entry."""
+                  gt_boxes: np.ndarray, gt_world: np.ndarray, scene_frame: dict[str, Any],
+                  det_classes: tuple[str, ...] = ()) -> None:
+        """Rows of one frame (boxes already rounded to 0.01 px, scores to 1e-4: what the bag carries), the
+        class id of each detection (``det/classes.txt``, a line per ``det.txt`` row) and its scene.json entry."""
+        self._classes.write("".join(f"{c}\n" for c in det_classes))
         self._det.write("".join(f"{frame},-1,{x:.2f},{y:.2f},{w:.2f},{h:.2f},{s:.4f},-1,-1,-1\n"
                                 for (x, y, w, h), s in zip(det_boxes.tolist(), det_scores.tolist())))
         self._gt.write("".join(f"{frame},{j},{x:.2f},{y:.2f},{w:.2f},{h:.2f},1,{wx:.3f},{wy:.3f},0\n"
@@ -104,7 +107,7 @@ class MotFolder:
                calib: CameraCalibration) -> None:
         d = self.tmp
         self._scene.write("]}\n")
-        for fh in (self._det, self._gt, self._scene):
+        for fh in (self._det, self._classes, self._gt, self._scene):
             fh.close()
         (d / "seqinfo.ini").write_text(
             f"[Sequence]\nname={name}\nimDir=img1\nframeRate={fps:g}\nseqLength={frames}\nimWidth={width}\n"
@@ -127,7 +130,7 @@ class MotFolder:
         self._holder.rmdir()
 
     def abort(self) -> None:
-        for fh in (self._det, self._gt, self._scene):
+        for fh in (self._det, self._classes, self._gt, self._scene):
             fh.close()
         shutil.rmtree(self._holder, ignore_errors=True)
 

@@ -2,6 +2,7 @@
 bad bytes naming the field."""
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -16,7 +17,7 @@ from msg_adapters.images import COMPRESSED_IMAGE as COMPRESSED
 from msg_adapters.images import IMAGE, compressed_image_to_bgr, image_to_bgr
 from msg_adapters.typestore import typestore
 from msg_adapters.common import header_ns
-from msg_adapters.vision import DETECTION_ARRAY, DetectionRows
+from msg_adapters.vision import DETECTION_ARRAY, DetectionRows, detection_array
 
 TEXTS = ["", "a", "ab", "abc", "camera", "pedestrian", "Fußgänger", "7", "12345678"]
 SPECIAL = [np.nan, np.inf, -np.inf, 0.0, -3.0]
@@ -213,3 +214,28 @@ def test_an_image_frame_id_with_nul_is_rejected(compressed: bool) -> None:
     name = "CompressedImage" if compressed else "Image"
     with pytest.raises(AdapterError, match=rf"^{name}: header at byte 12 of \d+: frame_id contains NUL"):
         (compressed_image_from_cdr if compressed else image_from_cdr)(raw)
+
+
+def test_each_detection_keeps_its_own_class_id() -> None:
+    """The class of a detection is its results[0].hypothesis.class_id (later results do not count), "" without
+    results; a class id holding NUL rejects the array, naming the field (the node publishes each track's
+    class, and the encoder cannot write NUL)."""
+    from rclpy.serialization import deserialize_message
+    from vision_msgs.msg import Detection2DArray
+    raw = Detection2DArrayEncoder("cam", "car").encode(5, [[1.0, 2.0, 3.0, 4.0]] * 3, [0.5, 0.6, 0.7],
+                                                       class_ids=["car", "cyclist", "pedestrian"])
+    got, _ = detection_rows_from_cdr(raw)
+    assert got.class_ids == ("car", "cyclist", "pedestrian")
+    assert got.class_ids == tuple(d.results[0].hypothesis.class_id
+                                  for d in deserialize_message(raw, Detection2DArray).detections)
+    f, store = RosbagsFactory(), typestore()
+    msg = detection_array(f, 5, "cam", [[1.0, 2.0, 3.0, 4.0]] * 2, [0.5, 0.6], class_id="car")
+    msg.detections[1].results.append(copy.deepcopy(msg.detections[1].results[0]))
+    msg.detections[0].results.clear()
+    msg.detections[1].results[1].hypothesis.class_id = "second"
+    got, _ = detection_rows_from_cdr(bytes(store.serialize_cdr(msg, DETECTION_ARRAY)))
+    assert got.class_ids == ("", "car")
+    msg.detections[1].results[0].hypothesis.class_id = "c\x00r"
+    with pytest.raises(AdapterError, match=r"detections\[1\]\.results\[0\]\.hypothesis\.class_id at byte \d+ of "
+                                           r"\d+: contains NUL"):
+        detection_rows_from_cdr(bytes(store.serialize_cdr(msg, DETECTION_ARRAY)))

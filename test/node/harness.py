@@ -91,18 +91,30 @@ class Harness:
     def _on_tracks(self, msg: Any) -> None:
         self.tracks[msg.header.stamp.sec * NS + msg.header.stamp.nanosec] = msg
 
-    def wait_ready(self, timeout: float = 20.0) -> None:
-        wait_for_subscriptions(self.pub_image, executor=self.executor, timeout=timeout)
+    def wait_ready(self, timeout: float = 20.0, images: bool = True) -> None:
+        """Wait until the node's subscriptions (of images too, with ``images``) and its tracks matched."""
+        if images:
+            wait_for_subscriptions(self.pub_image, executor=self.executor, timeout=timeout)
         wait_for_subscriptions(self.pub_dets, executor=self.executor, timeout=timeout)
         sub = next(s for s in self.node.subscriptions if s.topic_name == "/tracks")
         wait_for_publishers(sub, executor=self.executor, timeout=timeout)
 
     def publish_frame(self, stamp_ns: int, image: np.ndarray | None, boxes: np.ndarray,
-                      scores: Sequence[float] | None = None) -> None:
+                      scores: Sequence[float] | None = None, class_id: str = "pedestrian") -> None:
+        """The image (unless None) and the detections of a frame, every detection of class ``class_id`` (``""``:
+        none, the node then publishes its ``class_id`` parameter)."""
         scores = [50.0] * len(boxes) if scores is None else scores
         if image is not None:
             self.pub_image.publish(bgr8_image(self.f, stamp_ns, "camera", image))
-        self.pub_dets.publish(detection_array(self.f, stamp_ns, "camera", boxes, scores))
+        self.pub_dets.publish(detection_array(self.f, stamp_ns, "camera", boxes, scores, class_id=class_id))
+
+    def publish_detections(self, stamp_ns: int, boxes: np.ndarray, class_ids: Sequence[str],
+                           scores: Sequence[float] | None = None, frame_id: str = "camera") -> None:
+        """A detection array whose detections each have their own class id (the CDR encoder's bytes)."""
+        from msg_adapters.cdr import Detection2DArrayEncoder
+        scores = [50.0] * len(boxes) if scores is None else scores
+        self.pub_dets.publish(Detection2DArrayEncoder(frame_id).encode(stamp_ns, np.asarray(boxes).reshape(-1, 4),
+                                                                       scores, class_ids=list(class_ids)))
 
     def spin_until(self, predicate: Any, timeout: float = 15.0, what: str = "condition") -> None:
         deadline = time.monotonic() + timeout

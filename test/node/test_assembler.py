@@ -124,3 +124,41 @@ def test_stragglers_of_the_old_stream_are_dropped_for_a_while() -> None:
     run.frame(104)
     assert run.stamps()[-1] == 104 and len(run.restarts) == 1
 
+
+
+def test_without_images_each_detection_array_is_a_frame() -> None:
+    """images=False: a detection array goes at once (image None) without calibration; images offered are
+    ignored; late arrays are counted."""
+    clock, stats = FakeClock(), NodeStats()
+    frames: list[tuple[int, Any, str]] = []
+    a: FrameAssembler[str, str] = FrameAssembler(NodeSettings(calibrate=False), FakeCalibration(), stats,
+                                                 lambda t, i, d: frames.append((t, i, d)), lambda r, t: None,
+                                                 clock, images=False)
+    a.add_image(T0, "i0")
+    assert frames == []
+    a.add_detections(T0, "d0")
+    a.add_detections(T0 + 40 * MS, "d1")
+    a.add_detections(T0 + 20 * MS, "late")
+    assert frames == [(T0, None, "d0"), (T0 + 40 * MS, None, "d1")]
+    assert a.counters.paired == 2 and a.counters.late == 1 and a.counters.unpaired_images == 0
+
+
+def test_without_images_a_frame_still_waits_for_its_odometry() -> None:
+    """The odometry wait and the first inputs' wait apply to detection arrays alone as to pairs."""
+    cal = FakeCalibration(newest_odom_ns=T0 - MS)
+    clock, stats = FakeClock(), NodeStats()
+    frames: list[int] = []
+    a: FrameAssembler[str, str] = FrameAssembler(NodeSettings(odom_wait=0.1), cal, stats,
+                                                 lambda t, i, d: frames.append(t), lambda r, t: None, clock,
+                                                 images=False)
+    a.add_detections(T0, "d0")
+    assert frames == [] and a.waiting == 1
+    cal.newest_odom_ns = T0 + 10 * MS
+    a.release()
+    assert frames == [T0] and stats.odom_timeouts == 0
+    a.add_detections(T0 + 40 * MS, "d1")
+    clock.t += 0.11
+    a.release()
+    assert frames == [T0, T0 + 40 * MS] and stats.odom_timeouts == 1
+    a.add_detections(T0 - 4 * 1000 * MS, "restart")  # time went back 4 s: a restart, as with images
+    assert frames[-1] == T0 - 4000 * MS and a.waiting == 0

@@ -40,9 +40,9 @@ def test_every_key_is_reported() -> None:
         stats.period.add(k * 40 * MS)
     values = _values(stats, SyncCounters(unpaired_images=1, late=2))
     assert list(values) == [
-        "rate_detections_hz", "rate_image_hz", "frames", "live_tracks", "processing_p50_ms", "processing_p99_ms",
-        "latency_p50_ms", "latency_p99_ms", "recent_processing_ms", "frame_period_ms", "unpaired_images",
-        "unpaired_detections", "late", "overflow", "resets", "output_lag_frames", "early_flushes",
+        "rate_detections_hz", "rate_image_hz", "use_images", "frames", "live_tracks", "processing_p50_ms",
+        "processing_p99_ms", "latency_p50_ms", "latency_p99_ms", "recent_processing_ms", "frame_period_ms",
+        "unpaired_images", "unpaired_detections", "late", "overflow", "resets", "output_lag_frames", "early_flushes",
         "odom_wait_timeouts", "first_inputs_wait_timeouts", "waiting_frames", "calibrated",
         "uncalibrated_recent_frames", "odom_silent_s", "rejected_recent_images", "rejected_recent_detections",
         "runtime_changes", "runtime_changes_refused", "dropped_bad_boxes", "qos_incompatible", "tracks_publishers"]
@@ -156,3 +156,17 @@ def test_one_message_of_the_second_kind_is_not_a_missing_topic() -> None:
     assert _status(stats) == ("OK", "tracking")
     stats.detections.add("detection array rejected: boxes invalid")
     assert _status(stats)[0] == "ERROR" and _status(stats)[1].startswith("every detection array of the last 1")
+
+
+def test_without_images_detections_alone_are_healthy() -> None:
+    """use_images false: detection arrays are the frames, so no "detections arrive but no images"; the key says
+    the mode. The other rules stay (every array rejected is still ERROR)."""
+    stats = _streaming("detections")
+    values = diagnostic_values(stats, SyncCounters(), NOW, live_tracks=2, output_lag=0, waiting_frames=0,
+                               calibrated=True, qos_incompatible=0, tracks_publishers=1, use_images=False)
+    assert values["use_images"] is False and _values(stats)["use_images"] is True
+    assert status(values, NodeSettings(), stats) == ("OK", "tracking")
+    assert _status(stats)[1].startswith("detections arrive but no images")  # with images it is an error
+    for _ in range(3):
+        stats.detections.add("detections message rejected: Detection2DArray: truncated")
+    assert status(values, NodeSettings(), stats)[0] == "ERROR"

@@ -56,7 +56,7 @@ def test_parameters_from_yaml_and_command_line(tmp_path: Path) -> None:
         got = h.get_parameters(["max_age", "class_id", "min_hits", "safe_distance", "nms_iou"])
         assert got["max_age"] == 7 and got["class_id"] == "car" and got["min_hits"] == 2
         assert got["safe_distance"] == 30  # an integer on the command line is accepted for a float
-        _run_frames(h, range(6))
+        _run_frames(h, range(6), class_id="")  # detections without a class: the class_id parameter is theirs
         assert h.tracks[max(h.tracks)].detections[0].results[0].hypothesis.class_id == "car"
 
 
@@ -68,10 +68,10 @@ def test_runtime_parameter_change_takes_effect_and_bad_values_are_rejected(tmp_p
         assert not results[0].successful and "nms_iou" in results[0].reason
         results = h.set_parameters({"image_transport": "compressed"})
         assert not results[0].successful  # start-up only
-        _run_frames(h, range(8))
+        _run_frames(h, range(8), class_id="")  # detections without a class: the class_id parameter is theirs
         assert all(d.results[0].hypothesis.class_id == "pedestrian" for d in h.tracks[max(h.tracks)].detections)
         assert all(r.successful for r in h.set_parameters({"class_id": "cyclist", "max_age": 3}))
-        _run_frames(h, range(8, 12))
+        _run_frames(h, range(8, 12), class_id="")
         assert h.tracks[max(h.tracks)].detections[0].results[0].hypothesis.class_id == "cyclist"
         assert h.get_parameters(["max_age"])["max_age"] == 3
 

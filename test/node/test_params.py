@@ -47,3 +47,22 @@ def test_what_decides_the_tracks_is_read_only_unless_allowed() -> None:
     assert "allow_runtime_changes" in STARTUP_ONLY and not NodeSettings().allow_runtime_changes
     assert all(read_only(n, False) for n in FIELD_SPECS)  # every tracker field can suppress tracks
     assert not any(read_only(n, False) for n in RUNTIME_TUNABLE) and RUNTIME_TUNABLE <= set(NODE_SPECS)
+
+
+def test_use_images_auto_follows_the_image_features() -> None:
+    """auto: images when the spatial or temporal feature needs pixels, or the debug image is asked for; the
+    motion term needs boxes only. true/false (ROS hands over a bool for -p use_images:=false) decide alone; it
+    is start-up only."""
+    from stmot_ros.node.params import node_settings, uses_images
+    auto, cfg = NodeSettings(), preset("default")
+    assert auto.use_images == "auto" and uses_images(auto, cfg)  # the default preset's colour histograms
+    boxes_only = cfg.replace(spatial=False, temporal=False)
+    assert not uses_images(auto, boxes_only) and uses_images(auto, boxes_only.replace(temporal=True))
+    assert uses_images(dataclasses.replace(auto, publish_debug_image=True), boxes_only)
+    values = dataclasses.asdict(auto)
+    off, on = node_settings({**values, "use_images": False}), node_settings({**values, "use_images": True})
+    assert (off.use_images, on.use_images) == ("false", "true")
+    assert not uses_images(off, cfg) and uses_images(on, boxes_only)
+    with pytest.raises(ConfigError, match="parameter use_images: 'never' is not one of auto, true, false"):
+        node_settings({**values, "use_images": "never"})
+    assert "use_images" in STARTUP_ONLY and read_only("use_images", allow_runtime_changes=True)

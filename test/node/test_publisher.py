@@ -99,3 +99,17 @@ def test_debug_image_is_the_drawn_image_as_bgr8() -> None:
     off = Run(publish_debug_image=False)
     off.pub.publish(FrameMeta(T0, "cam", img), outputs, set)
     assert off.images == [] and len(off.tracks) == 1
+
+
+def test_each_track_is_published_with_its_own_class() -> None:
+    """A track's label is its class id in results[0]; a track of unlabelled detections (label None, or "" in
+    an array where others have one) gets the class_id parameter."""
+    run = Run(class_id="thing")
+    outs = [dataclasses.replace(_out(1, 5.0, None), label="car"), dataclasses.replace(_out(2, 9.0, None),
+                                                                                      label="cyclist"),
+            _out(3, 20.0, None), dataclasses.replace(_out(4, 30.0, None), label="")]
+    run.pub.publish(FrameMeta(T0, "cam", None), outs, set)
+    run.pub.publish(FrameMeta(T0 + 1, "cam", None), [_out(5, 5.0, None)], set)
+    labelled, plain = (detection_array_rows(typestore().deserialize_cdr(t, DETECTION_ARRAY)) for t in run.tracks)
+    assert labelled.ids == ("1", "2", "3", "4") and labelled.class_ids == ("car", "cyclist", "thing", "thing")
+    assert plain.class_ids == ("thing",)

@@ -58,3 +58,11 @@ def test_reset_forgets_order() -> None:
     s.reset()
     s.add_image(5, "c")
     assert s.add_detections(5, "d") == [(5, "c", "d")]
+
+
+def test_without_images_each_array_is_a_frame_in_stamp_order() -> None:
+    s: StampSynchronizer[str, str] = StampSynchronizer(slop_ns=0)
+    assert s.add_alone(10, "d10") == [(10, None, "d10")]
+    assert s.add_alone(20, "d20") == [(20, None, "d20")]
+    assert s.add_alone(20, "again") == [] and s.add_alone(15, "old") == []  # not newer than the last frame
+    assert (s.counters.paired, s.counters.late, s.counters.unpaired_detections) == (2, 2, 0)

@@ -108,3 +108,63 @@ def test_reconfigure_and_reset() -> None:
     assert run.stamps()[-1] == 7
     run.p.reset()
     assert run.p.confirmed_tracks() == 0 and run.p.live_ids() == set()
+
+
+class LabelledInputs(Inputs):
+    """Detections with their class ids as labels, as the node's reader gives them."""
+
+    def tracker_detections(self, parsed: ParsedDetections) -> Detections:
+        from stmot_ros.node.inputs import labels_of
+        return Detections(parsed[0].boxes, parsed[0].scores, labels_of(parsed[0].class_ids))
+
+
+def _labelled_run() -> tuple[TrackingPipeline, list[tuple[FrameMeta, list[Any], set[int]]]]:
+    inputs, published = LabelledInputs(), []
+    p = TrackingPipeline(preset("default"), inputs, inputs, NodeStats(),
+                         lambda frame, outputs, live: published.append((frame, list(outputs), live())),
+                         lambda: False, FakeClock())
+    return p, published
+
+
+def _rows(k: int, boxes: np.ndarray, classes: tuple[str, ...], frame_id: str = "camera") -> ParsedDetections:
+    return ParsedDetections(DetectionRows(T0 + k * PERIOD, frame_id, boxes, np.full(len(boxes), 50.0), classes,
+                                          ("",) * len(boxes)), 0)
+
+
+def test_without_an_image_the_frame_is_tracked_in_the_arrays_frame() -> None:
+    """use_images false: the image is None; the frame is tracked with the spatial feature on but skipped (not
+    dropped as a frame whose image failed), in the detection array's frame id, as the offline tracker does."""
+    from stmot_ros.core.multiclass import MultiClassTracker
+    from stmot_ros.core.tracker import FrameInput
+    p, published = _labelled_run()
+    assert p.config.spatial
+    offline = MultiClassTracker(preset("default"))
+    for k in range(12):
+        _, boxes = scene_frame(k)
+        p.process(T0 + k * PERIOD, None, _rows(k, boxes, ("", ""), "base_camera"))
+        want = offline.step(FrameInput(Detections(boxes, np.full(2, 50.0)), None))
+        got = published[-1][1]
+        assert [(o.track_id, o.box.tolist(), o.label) for o in got] == \
+            [(o.track_id, o.box.tolist(), o.label) for o in want]
+    assert len(published) == 12 and published[-1][0].frame_id == "base_camera" and len(published[-1][1]) == 2
+
+
+def test_two_classes_never_share_a_track_and_each_keeps_its_class() -> None:
+    """A car's box taken over by a pedestrian at frame 8 (the same place and motion): a single-class tracker
+    would extend the car's track; here the pedestrian starts its own, and the car's track stays a car. Empty
+    arrays in between make no unlabelled class."""
+    p, published = _labelled_run()
+    for k in range(16):
+        box = np.array([[40.0 + 3 * k, 60.0, 24.0, 64.0]])
+        p.process(T0 + k * PERIOD, None, _rows(k, box, ("car",) if k < 8 else ("pedestrian",)))
+        if k == 10:
+            p.process(T0 + k * PERIOD + PERIOD // 2, None, _rows(k, np.zeros((0, 4)), ()))
+    classes: dict[int, set[str | None]] = {}
+    for _, outputs, _ in published:
+        for o in outputs:
+            classes.setdefault(o.track_id, set()).add(o.label)
+    assert sorted(map(sorted, classes.values())) == [["car"], ["pedestrian"]], classes  # type: ignore[type-var]
+    assert p.tracker.classes == ["car", "pedestrian"]
+    car = next(t for t, c in classes.items() if c == {"car"})
+    assert all(o.label == "pedestrian" for o in published[-1][1]) and car not in {o.track_id for o in
+                                                                                   published[-1][1]}

@@ -37,7 +37,7 @@ def test_missing_topic(bag30: BagInfo, capsys: pytest.CaptureFixture[str]) -> No
     assert "--remap of /nope" in capsys.readouterr().err
     assert main([str(bag30.path), "--lockstep", "--lockstep-topic", "/nope"]) == 2
     assert "lockstep topic /nope" in capsys.readouterr().err
-    assert main([str(bag30.path), "--lockstep", "--topics", DETS]) == 2
+    assert main([str(bag30.path), "--lockstep", "--topics", "/tf_static"]) == 2
     assert "no lockstep topic" in capsys.readouterr().err
 
 

@@ -65,8 +65,9 @@ def test_lockstep_topic_and_frames_of_a_bag(bag30: BagInfo, tmp_path: Path) -> N
         assert lockstep_topic(topics, DETS, bag30.path).name == DETS
         with pytest.raises(ReplayError, match="lockstep topic /nope is not a played topic"):
             lockstep_topic(topics, "/nope", bag30.path)
+        assert lockstep_topic([t for t in topics if t.name != IMAGE], None, bag30.path).name == DETS  # no images
         with pytest.raises(ReplayError, match="no lockstep topic: it has neither of"):
-            lockstep_topic([t for t in topics if t.name != IMAGE], None, bag30.path)
+            lockstep_topic([t for t in topics if t.name not in (IMAGE, DETS)], None, bag30.path)
         with pytest.raises(ReplayError, match="lockstep topic /camera/image_raw: no message to play"):
             frame_index(reader, topic, reader.end_time + 1, bag30.path)
     finally:

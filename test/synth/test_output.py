@@ -46,7 +46,7 @@ def test_mot_folder_appears_only_when_published_and_reads_back(tmp_path: Path) -
     mot = _folder(tmp_path)
     assert not mot.target.exists()
     mot.add_frame(1, np.array([[1.0, 2.0, 3.0, 4.0]]), np.array([0.75]), np.array([9]), np.array([[5.0, 6.0, 7.0, 8.0]]),
-                  np.array([[1.5, -2.5]]), {"frame": 1})
+                  np.array([[1.5, -2.5]]), {"frame": 1}, ("car",))
     mot.add_frame(2, np.zeros((0, 4)), np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 4)), np.zeros((0, 2)),
                   {"frame": 2})
     mot.finish("run", 10.0, 2, 64, 48, np.array([[0.0, 1.0, 2.0, 0.5]]), CameraCalibration.from_fov(64, 48, 60.0))
@@ -54,6 +54,7 @@ def test_mot_folder_appears_only_when_published_and_reads_back(tmp_path: Path) -
     target = tmp_path / "run_mot"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run_mot"]       # nothing temporary left
     assert (target / "det" / "det.txt").read_text() == "1,-1,1.00,2.00,3.00,4.00,0.7500,-1,-1,-1\n"
+    assert (target / "det" / "classes.txt").read_text() == "car\n"  # the class of each det.txt row
     assert (target / "gt" / "gt.txt").read_text() == "1,9,5.00,6.00,7.00,8.00,1,1.500,-2.500,0\n"
     assert (target / "odom.csv").read_text() == "t,x,y,yaw\n0.000000000,1.000000,2.000000,0.500000000\n"
     assert (target / "scene.json").read_text() == '{"format":"test","frames":[{"frame":1},{"frame":2}]}\n'
