@@ -1,6 +1,7 @@
 # Parameters of stmot_node (ROS 2 parameter file). Every tracker field of stmot_ros/core/config.py and
 # every node setting of stmot_ros/node/params.py can be set here; values below are the defaults.
 # Use: stmot node --ros-args --params-file config/stmot.yaml  (or the launch file).
+# Written by: python -m stmot_ros.node.params > config/stmot.yaml
 stmot_node:
   ros__parameters:
     # --- node

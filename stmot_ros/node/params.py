@@ -224,3 +224,33 @@ def apply_changes(settings: NodeSettings, config: TrackerConfig,
     new_settings = node_settings({**dataclasses.asdict(settings), **node_changes})
     new_config = config.replace(**tracker_changes) if tracker_changes else config
     return new_settings, new_config, sorted(tracker_changes)
+
+
+PARAMS_FILE_HEAD = """\
+# Parameters of stmot_node (ROS 2 parameter file). Every tracker field of stmot_ros/core/config.py and
+# every node setting of stmot_ros/node/params.py can be set here; values below are the defaults.
+# Use: stmot node --ros-args --params-file config/stmot.yaml  (or the launch file).
+# Written by: python -m stmot_ros.node.params > config/stmot.yaml
+"""
+
+
+def params_file() -> str:
+    """The text of ``config/stmot.yaml``: every node setting with its default and every tracker field of the
+    default preset, commented out, each under its description."""
+    import yaml
+
+    def value(v: Any) -> str:
+        return "''" if v == "" else yaml.safe_dump(v, default_flow_style=True, width=10 ** 6).splitlines()[0]
+
+    lines = ["stmot_node:", "  ros__parameters:", "    # --- node"]
+    for f in fields(NodeSettings):
+        lines += [f"    # {NODE_SPECS[f.name].description}", f"    {f.name}: {value(getattr(NodeSettings(), f.name))}"]
+    base = NodeSettings().preset
+    lines.append(f"    # --- tracker: uncomment to override the preset (values shown are the '{base}' preset)")
+    for name, v in to_mapping(preset(base)).items():
+        lines += [f"    # {FIELD_SPECS[name].description}", f"    # {name}: {value(v)}"]
+    return PARAMS_FILE_HEAD + "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(params_file(), end="")

@@ -16,6 +16,12 @@ from stmot_ros.node.params import (NODE_SPECS, RUNTIME_TUNABLE, STARTUP_ONLY, No
 SHIPPED = Path(__file__).resolve().parents[2] / "config" / "stmot.yaml"
 
 
+def test_shipped_yaml_is_the_generated_one() -> None:
+    from stmot_ros.node.params import params_file
+    assert SHIPPED.read_text(encoding="utf-8") == params_file(), \
+        "config/stmot.yaml is stale: python -m stmot_ros.node.params > config/stmot.yaml"
+
+
 def test_shipped_yaml_lists_every_parameter_with_its_default() -> None:
     text = SHIPPED.read_text(encoding="utf-8")
     node = yaml.safe_load(text)["stmot_node"]["ros__parameters"]
