@@ -11,7 +11,8 @@ of frame k stamped (header and bag log time) ``start_ns + round((k - 1) * 1e9 / 
    format ``jpeg`` (``png`` for PNG files); or with ``raw=True`` ``/camera/image_raw`` ``sensor_msgs/msg/Image``
    ``bgr8`` as OpenCV decodes the file.
 4. ``/detections`` ``vision_msgs/msg/Detection2DArray`` from ``det/det.txt`` (every frame, possibly empty):
-   centre/size in px, ``results[0].hypothesis`` = (``class_id``, det score), ``id`` = ``""``.
+   centre/size in px, ``results[0].hypothesis`` = (``class_id``, det score), ``id`` = ``""``; with
+   ``det/classes.txt`` (``stmot synth`` writes one) each detection's class id from it instead.
 5. ``/ground_truth`` (only when ``gt/gt.txt`` exists): ``id`` = the ground-truth id, score = the gt
    "considered" flag (1.0, or 0.0 for rows evaluators ignore).
 
@@ -176,6 +177,7 @@ class _Job:
     poses: np.ndarray              # (K, 6) x, y, yaw, vx, vy, wz per frame
     moving: bool                   # poses from a CSV (else all zero)
     gt_ids: dict[int, bytes]       # ground-truth id -> its Detection2D.id bytes
+    classes: bool = False          # det/classes.txt names each detection's class (else options.class_id)
 
 
 def _prepare(path: Path, options: ConvertOptions, warn: Callback) -> _Job:
@@ -197,7 +199,8 @@ def _prepare(path: Path, options: ConvertOptions, warn: Callback) -> _Job:
     gt = seq.ground_truth
     ids = np.unique(np.concatenate([g.ids for g in gt.values()])) if gt else np.zeros(0, np.int64)
     return _Job(src, fmt, calib, frames, stamps, poses, samples is not None,
-                {int(j): str(int(j)).encode() for j in ids.tolist()})
+                {int(j): str(int(j)).encode() for j in ids.tolist()},
+                (info.path / "det" / "classes.txt").is_file())
 
 
 def convert_sequence(path: Path | str, out_dir: Path | str, options: ConvertOptions = ConvertOptions(), *,
@@ -303,8 +306,9 @@ def _write_frames(job: _Job, writer: BagWriter, options: ConvertOptions, warn: C
             image[:room] = cdr.compressed_image_prefix(stamp, T.FRAME_CAMERA, fmt, len(image) - room)
             img_msg = image
         d = detections[k]
+        classes = list(d.labels) if job.classes and d.labels is not None else None  # det/classes.txt's
         items = [(c_odom, odom), (c_info, cdr.restamp(info_cdr, stamp)), (c_img, img_msg),
-                 (c_det, encoder.encode(stamp, d.boxes, d.scores, validate=False))]
+                 (c_det, encoder.encode(stamp, d.boxes, d.scores, validate=False, class_ids=classes))]
         if c_gt is not None:
             g = ground_truth[k]
             items.append((c_gt, encoder.encode(stamp, g.boxes, g.considered.astype(np.float64),

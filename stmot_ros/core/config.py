@@ -17,7 +17,6 @@ ROS node can declare each field once as a parameter with a description and a ran
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -220,7 +219,10 @@ FIELD_SPECS: dict[str, FieldSpec] = {
 }
 
 
-@functools.lru_cache(maxsize=64)
+CLASS_WIDE = frozenset({"class_overrides", "output_lag", "spatial", "temporal"})
+"""Fields a class cannot override: one output lag per stream, and whether images are read at all."""
+
+
 def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
     try:
         data = yaml.safe_load(text) if text.strip() else {}
@@ -230,11 +232,16 @@ def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]]
         data = {}
     if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
         raise ConfigError(f"class_overrides: expected a mapping of class id to a mapping of settings, got {text!r}")
-    known = {f.name for f in fields(TrackerConfig)} - {"class_overrides", "output_lag"}  # one lag per stream
+    known = {f.name for f in fields(TrackerConfig)}
     for label, values in data.items():
+        if not isinstance(label, str):  # YAML 1.1 reads 01 as 1 and off as false: the class would never match
+            raise ConfigError(f"class_overrides: class id {label!r} is not text (quote it, e.g. '{label}')")
         unknown = [k for k in values if k not in known]
         if unknown:
             raise ConfigError(f"class_overrides: class {label!r}: unknown tracker setting {unknown[0]!r}")
+        wide = [k for k in values if k in CLASS_WIDE]
+        if wide:
+            raise ConfigError(f"class_overrides: class {label!r}: {wide[0]} is one setting for all classes")
     return tuple((str(label), tuple(values.items())) for label, values in data.items())
 
 
@@ -362,6 +369,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "weight_motion": 0.0,
         "spatial_floor": 0.0,
         "second_pass": False,
+        "ego_motion_translation": False,  # (ego_motion_compensation is still on: issue 16 takes it out)
         "match_threshold": 0.8,
         "min_hits": 3,
         "max_age": 10,

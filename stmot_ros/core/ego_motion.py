@@ -2,8 +2,9 @@
 
 Beyond the paper. Between two frames the vehicle turns and drives; a constant-velocity filter in image
 coordinates cannot follow what that does to a box (a parked car ahead grows and slides outwards faster the
-closer it comes). Given the camera model and the ego poses of both frames, every track whose world position is
-known (its last calibrated foot point, :attr:`Track.world_xy`) is taken as standing still in the world for
+closer it comes). Given the camera model and the ego poses of both frames, every track whose box foot on the
+ground is known (its last calibrated one, :attr:`Track.foot_xy`: eqs. 2-3, even where ``size_priors`` puts the
+published position elsewhere, as the foot is what the box's bottom row shows) is taken as standing still for
 this one step: its foot point is projected from the previous pose and from the current one, and the track's
 box is moved by the difference and scaled, about its foot, by the ratio of the two depths (apparent size goes
 as 1 / depth); velocities scale with it. What remains for the filter is the object's own motion. Tracks

@@ -69,6 +69,7 @@ class MultiClassTracker:
         self.config = config
         for label, tracker in self._trackers.items():
             tracker.reconfigure(config.for_class(label))
+            self._forget_removed(label, tracker)  # a reset restarts the tracker's own ids at 1
 
     @property
     def stage_seconds(self) -> dict[str, float]:
@@ -97,10 +98,15 @@ class MultiClassTracker:
                                     for s in tracker.last_snapshots]
             self.exits += [dataclasses.replace(e, track_id=self._id(label, e.track_id)) for e in tracker.exits]
             outputs += [dataclasses.replace(o, track_id=self._id(label, o.track_id), label=label) for o in reported]
-            alive = {t.track_id for t in tracker.tracks}
-            for key in [k for k in self._ids if k[0] == label and k[1] not in alive]:
-                del self._ids[key]  # the track was removed: its id is never seen again
+            self._forget_removed(label, tracker)
         return outputs
+
+    def _forget_removed(self, label: str | None, tracker: Tracker) -> None:
+        """Drop the ids of ``label``'s tracks that ``tracker`` no longer has: they are never seen again, and
+        a new track that gets the same tracker id gets a new id."""
+        alive = {t.track_id for t in tracker.tracks}
+        for key in [k for k in self._ids if k[0] == label and k[1] not in alive]:
+            del self._ids[key]
 
     def _id(self, label: str | None, local: int) -> int:
         key = (label, local)

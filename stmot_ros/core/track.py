@@ -52,6 +52,7 @@ class Track:
     temporal: FeatureModel | None = None
     world_xy: np.ndarray | None = None
     world_pose: EgoPose | None = None  # the ego pose at which world_xy was measured (crossing times)
+    foot_xy: np.ndarray | None = None  # its last box foot on the ground (eqs. 2-3): what ego motion projects
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
     score_sum: float = 0.0
 

@@ -66,6 +66,7 @@ class _Candidates:
     world_xy: np.ndarray | None  # (M, 2) metres or None
     spatial: np.ndarray | None  # (M, D) colour histograms
     temporal: np.ndarray | None  # (M, B) HOFs
+    foot_xy: np.ndarray | None = None  # (M, 2) metres: the box feet on the ground (eqs. 2-3), or None
 
 
 @dataclass
@@ -132,13 +133,14 @@ class Tracker:
         self.exits = []
         with self._timed("clean"):
             dets, high = self._clean(frame.detections)
-            dets, high, world = self._calibrate(dets, high, frame)
+            dets, high, world, foot = self._calibrate(dets, high, frame)
         with self._timed("predict"):
             pred = self._predict(self._ego_motion(frame))
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
             cand = self._features(dets, high, world, frame.image, flow)
+            cand.foot_xy = foot
         with self._timed("assignment"):
             first, second = self._associate(cand, pred)
         with self._timed("update"):
@@ -169,19 +171,23 @@ class Tracker:
 
     # ------------------------------------------------------------------ 2. calibrate
     def _calibrate(self, dets: Detections, high: np.ndarray,
-                   frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None]:
-        """Eqs. 2-3 and the safe-distance circle; skipped (world None) without a camera model or ego pose."""
+                   frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """Eqs. 2-3 and the safe-distance circle: the kept detections, their high flags, world positions and
+        box feet on the ground (the same as the positions unless ``size_priors`` places them otherwise);
+        skipped (None, None) without a camera model or ego pose."""
         if frame.camera is None or frame.ego_pose is None:
-            return dets, high, None
+            return dets, high, None, None
         heights = footprints = None
         if self.config.size_priors and dets.labels is not None:
             heights, footprints = size_prior_arrays(dets.labels)
         world, dist = world_positions_and_distances(dets.boxes, frame.camera, frame.ego_pose, heights_m=heights,
                                                     footprints_m=footprints)
+        foot = world if heights is None else world_positions_and_distances(dets.boxes, frame.camera,
+                                                                           frame.ego_pose)[0]
         keep = within_safe_distance(dist, self.config.safe_distance)
         placed = ~keep & np.isfinite(world).all(axis=1)  # beyond the circle, but on the ground
         self._outside = (dets.boxes[placed], world[placed])
-        return dets.select(keep), high[keep], world[keep]
+        return dets.select(keep), high[keep], world[keep], foot[keep]
 
     # ------------------------------------------------------------------ 3. predict
     def _ego_motion(self, frame: FrameInput) -> Callable[[np.ndarray], np.ndarray] | None:
@@ -197,7 +203,7 @@ class Tracker:
             return None
         if not cfg.ego_motion_translation:  # the heading term alone, for every track
             return lambda mean: compensate(mean, np.full((len(mean), 2), np.nan), cam, before, now)
-        world = np.array([t.world_xy if t.world_xy is not None else (np.nan, np.nan) for t in self.tracks],
+        world = np.array([t.foot_xy if t.foot_xy is not None else (np.nan, np.nan) for t in self.tracks],
                          dtype=np.float64).reshape(-1, 2)
         return lambda mean: compensate(mean, world, cam, before, now)
 
@@ -315,6 +321,7 @@ class Tracker:
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
                 t.world_xy, t.world_pose = cand.world_xy[d], self._pose
+                t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if k < n_first:
@@ -359,6 +366,7 @@ class Tracker:
                 t.state = TrackState.CONFIRMED
             if cand.world_xy is not None:
                 t.world_xy, t.world_pose = cand.world_xy[d], self._pose
+                t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
             self._add_features(t, cand, d)
             self.tracks.append(t)
 

@@ -152,20 +152,19 @@ class InputReader:
 
     def tracker_detections(self, parsed: ParsedDetections) -> Detections:
         """The tracker's input of a frame's detections, each with its class id (``results[0].hypothesis.class_id``)
-        as its label; an array whose detections all have none (``""`` or no result) is unlabelled (labels None).
-        The boxes left out are counted (``bad_boxes``) and warned about now, when the frame is processed."""
+        as its label, or the node's ``class_id`` where it has none (``""`` or no result: tracked and published
+        as that class, as ``stmot track`` labels MOTChallenge detections). The boxes left out are counted
+        (``bad_boxes``) and warned about now, when the frame is processed."""
         rows, bad = parsed
         if bad:
             self._stats.drop("bad_boxes", bad)
             self._log.warning("boxes", f"{bad} detection(s) with non-finite or non-positive boxes dropped")
-        return Detections(rows.boxes, rows.scores, labels_of(rows.class_ids))
+        return Detections(rows.boxes, rows.scores, labels_of(rows.class_ids, self.settings.class_id))
 
 
-def labels_of(class_ids: tuple[str, ...]) -> np.ndarray | None:
-    """The tracker's labels (an (N,) object array of str) of an array's class ids; None when none has one. In an
-    array where some have one, those without are the class ``""`` (published with the node's ``class_id``)."""
-    if not any(class_ids):
-        return None
+def labels_of(class_ids: tuple[str, ...], default: str) -> np.ndarray:
+    """The tracker's labels (an (N,) object array of str) of an array's class ids, ``default`` for those
+    without one."""
     labels = np.empty(len(class_ids), dtype=object)
-    labels[:] = class_ids
+    labels[:] = [c or default for c in class_ids]
     return labels

@@ -59,7 +59,12 @@ def _run(args: list[str], stop: StopRequest) -> int:
     from stmot_ros.node.tracker_node import StmotNode
     if stop:
         return 0
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    from rclpy._rclpy_pybind11 import RCLError  # the error type rclpy raises; not exported elsewhere
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as e:  # e.g. a -p value that is not YAML: say what ROS said, on one line
+        print(f"stmot_node: error: the ROS arguments were refused: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
     node: StmotNode | None = None
     executor = None
     try:

@@ -1,7 +1,7 @@
 """One frame through the tracker and the output lag, in the node (no ROS imports).
 
 :class:`TrackingPipeline` runs the tracker (:class:`~stmot_ros.core.multiclass.MultiClassTracker`: one tracker
-per class id of the detections, ids unique over all; unlabelled detections are one class) on each frame the
+per class id of the detections, ids unique over all; unlabelled detections are of the class_id) on each frame the
 assembler hands over, with the camera model and ego pose of its stamp, and passes each frame's tracks on
 (``publish``) once the output lag lets it go (:mod:`stmot_ros.core.fixed_lag`: at once when ``output_lag`` is
 0, that many frames later otherwise, with the frame's own stamp). When no frame comes for ``flush_timeout`` s
@@ -87,10 +87,6 @@ class TrackingPipeline:
             self._stats.drop("bad_image")
             return
         dets = self._detections.tracker_detections(parsed)
-        if not len(dets) and dets.labels is None and any(c is not None for c in self.tracker.classes):
-            # an empty array says no class: in a labelled stream it is no detection of any class, not the start
-            # of an unlabelled one
-            dets = Detections(dets.boxes, dets.scores, np.empty(0, dtype=object))
         camera, pose = self._calibration.inputs(stamp_ns)
         self.tracker.step(FrameInput(dets, pixels, camera, pose))
         if self._flushed:

@@ -90,7 +90,7 @@ class MotFolder:
 
     def add_frame(self, frame: int, det_boxes: np.ndarray, det_scores: np.ndarray, gt_ids: np.ndarray,
                   gt_boxes: np.ndarray, gt_world: np.ndarray, scene_frame: dict[str, Any],
-                  det_classes: tuple[str, ...] = ()) -> None:
+                  det_classes: tuple[str, ...]) -> None:
         """Rows of one frame (boxes already rounded to 0.01 px, scores to 1e-4: what the bag carries), the
         class id of each detection (``det/classes.txt``, a line per ``det.txt`` row) and its scene.json entry."""
         self._classes.write("".join(f"{c}\n" for c in det_classes))

@@ -362,3 +362,19 @@ def test_missing_seqinfo_needs_the_frame_rate(make_seq, tmp_path: Path, capsys) 
     custom = meta["rosbag2_bagfile_information"]["custom_data"]
     assert custom["stmot.frame_rate"] == "12.5"
     assert meta["rosbag2_bagfile_information"]["duration"]["nanoseconds"] == frame_stamp_ns(0, 6, 12.5)
+
+
+def test_det_classes_txt_gives_each_detection_its_class(tmp_path: Path) -> None:
+    """A MOT folder with det/classes.txt (what stmot synth writes): each detection keeps its class in the bag,
+    as stmot track reads it; without the file every detection is --class-id's."""
+    from stmot_ros.bags.reader import BagReader
+    from test.test_mot15 import make_seq
+
+    def classes(seq: Path, options: ConvertOptions) -> list[list[str]]:
+        convert([seq], tmp_path / "bags" / seq.parent.name, options)
+        with BagReader(tmp_path / "bags" / seq.parent.name / seq.name) as bag:
+            return [[d.results[0].hypothesis.class_id for d in m.detections] for _, m in bag.messages(T.DETECTIONS)]
+    seq = make_seq(tmp_path / "a")
+    (seq / "det" / "classes.txt").write_text("car\ncyclist\ncar\n")
+    assert classes(seq, ConvertOptions()) == [["car", "cyclist"], [], ["car"]]
+    assert classes(make_seq(tmp_path / "b"), ConvertOptions(class_id="car")) == [["car", "car"], [], ["car"]]

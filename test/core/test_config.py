@@ -91,6 +91,9 @@ def test_class_overrides_apply_to_their_class_only(tmp_path: Path) -> None:
     ("[1, 2", "class_overrides: not valid YAML"),
     ("[1, 2]", "expected a mapping of class id to a mapping of settings"),
     (7, "class_overrides: expected text"),
+    ("{01: {min_hits: 2}}", "class id 1 is not text (quote it"),
+    ({"car": {"spatial": False}}, "class 'car': spatial is one setting for all classes"),
+    ({"car": {"output_lag": 2}}, "class 'car': output_lag is one setting for all classes"),
 ])
 def test_bad_class_overrides_name_the_class_and_field(overrides: object, says: str) -> None:
     with pytest.raises(ConfigError) as err:

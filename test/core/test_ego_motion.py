@@ -57,21 +57,32 @@ def test_without_a_world_position_only_the_heading_shift() -> None:
     assert behind[0].tolist() == mean[0].tolist()  # a foot point behind the camera: heading term (0) alone
 
 
-def test_the_tracker_follows_a_parked_car_passed_at_speed_only_with_translation() -> None:
+@pytest.mark.parametrize("size_priors", [False, True])
+def test_the_tracker_follows_a_parked_car_passed_at_speed_only_with_translation(size_priors: bool) -> None:
     """1.5 m per frame past a car parked 4 m to the right: its box grows and slides out fast; with the
-    translation term one track follows it to the image edge, with the heading term alone it is lost."""
+    translation term one track follows it to the image edge, with the heading term alone it is lost. With size
+    priors the published position is the car's centre, but the box foot is what is projected: the prediction
+    lands on the next box exactly."""
     world = np.array([25.0, -4.0])
     ids = {}
     for translation in (True, False):
         cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1,
                                         fast_confirm_quantile=1.0, report_score_quantile=0.0, safe_distance=100.0,
-                                        ego_motion_translation=translation, report_max_misses=0)
+                                        ego_motion_translation=translation, report_max_misses=0,
+                                        size_priors=size_priors)
         tracker = Tracker(cfg)
         seen = []
         for k in range(12):
             pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
-            out = tracker.step(FrameInput(Detections(_box_of(world, pose)[None], np.array([1.0])), camera=CAM,
-                                          ego_pose=pose))
+            box = _box_of(world, pose)
+            if k and translation:
+                tracker.tracks[0].mean[4:] = 0.0  # no velocity: the prediction is the compensation alone
+                predicted = compensate(tracker.tracks[0].mean[None], tracker.tracks[0].foot_xy[None], CAM,
+                                       EgoPose(0.1 * (k - 1), 1.5 * (k - 1), 0.0, 0.0), pose)[0]
+                assert predicted[:4] == pytest.approx([box[0] + box[2] / 2, box[1] + box[3] / 2, box[2], box[3]],
+                                                      rel=0.02)
+            out = tracker.step(FrameInput(Detections(box[None], np.array([1.0]), np.array(["car"], dtype=object)),
+                                          camera=CAM, ego_pose=pose))
             seen.append(out[0].track_id if out else None)
         ids[translation] = seen
     assert set(ids[True]) == {1}, ids[True]

@@ -72,3 +72,10 @@ def test_tracks_age_in_frames_without_their_class_and_reset_forgets_all() -> Non
     tracker.reset()
     assert tracker.classes == [] and tracker.last_snapshots == []
     assert [o.track_id for o in tracker.step(_frame([[10, 10, 20, 40]], ["car"]))] == [1]
+
+
+def test_a_reconfigure_that_resets_a_class_never_reuses_an_id() -> None:
+    tracker = MultiClassTracker(CFG)
+    assert [o.track_id for o in tracker.step(_frame([[100, 10, 20, 40]], ["car"]))] == [1]
+    tracker.reconfigure(CFG.replace(class_overrides={"car": {"score_window": 501}}))  # a layout change: reset
+    assert [o.track_id for o in tracker.step(_frame([[600, 10, 20, 40]], ["car"]))] == [2]

@@ -119,21 +119,22 @@ def test_the_period_of_the_arrays_from_their_reception_else_their_stamps() -> No
 
 
 def test_each_detection_keeps_its_class_id_as_its_label() -> None:
-    """results[0].hypothesis.class_id becomes the tracker's label; an array without any is unlabelled (None); in
-    an array where some have one, those without are the class ""."""
+    """results[0].hypothesis.class_id becomes the tracker's label; a detection without one is of the node's
+    class_id (so it is tracked as the class it is published as, and as stmot track labels MOT detections)."""
     reader, _, _ = _reader()
     enc = Detection2DArrayEncoder("cam", "car")
     boxes = [[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0], [9.0, 9.0, 2.0, 2.0]]
 
-    def labels(class_ids: list[str]) -> list[str] | None:
+    def labels(class_ids: list[str]) -> list[str]:
         got = reader.detections(enc.encode(STAMP, boxes, [1.0, 2.0, 3.0], class_ids=class_ids))
         assert got is not None
         dets = reader.tracker_detections(got[1])
-        assert dets.labels is None or dets.labels.dtype == object and dets.labels.shape == (3,)
-        return None if dets.labels is None else list(dets.labels)
+        assert dets.labels is not None and dets.labels.dtype == object and dets.labels.shape == (3,)
+        return list(dets.labels)
+    default = reader.settings.class_id
     assert labels(["car", "cyclist", "car"]) == ["car", "cyclist", "car"]
-    assert labels(["", "", ""]) is None
-    assert labels(["", "car", ""]) == ["", "car", ""]
+    assert labels(["", "", ""]) == [default] * 3
+    assert labels(["", "car", ""]) == [default, "car", default]
     _, parsed = reader.detections(enc.encode(STAMP, np.zeros((0, 4)), []))  # type: ignore[misc]
     empty = reader.tracker_detections(parsed)
-    assert len(empty) == 0 and empty.labels is None
+    assert len(empty) == 0 and empty.labels is not None and empty.labels.shape == (0,)

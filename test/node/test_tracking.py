@@ -115,7 +115,7 @@ class LabelledInputs(Inputs):
 
     def tracker_detections(self, parsed: ParsedDetections) -> Detections:
         from stmot_ros.node.inputs import labels_of
-        return Detections(parsed[0].boxes, parsed[0].scores, labels_of(parsed[0].class_ids))
+        return Detections(parsed[0].boxes, parsed[0].scores, labels_of(parsed[0].class_ids, "pedestrian"))
 
 
 def _labelled_run() -> tuple[TrackingPipeline, list[tuple[FrameMeta, list[Any], set[int]]]]:
@@ -142,7 +142,8 @@ def test_without_an_image_the_frame_is_tracked_in_the_arrays_frame() -> None:
     for k in range(12):
         _, boxes = scene_frame(k)
         p.process(T0 + k * PERIOD, None, _rows(k, boxes, ("", ""), "base_camera"))
-        want = offline.step(FrameInput(Detections(boxes, np.full(2, 50.0)), None))
+        want = offline.step(FrameInput(Detections(boxes, np.full(2, 50.0), np.array(["pedestrian"] * 2, dtype=object)),
+                                       None))
         got = published[-1][1]
         assert [(o.track_id, o.box.tolist(), o.label) for o in got] == \
             [(o.track_id, o.box.tolist(), o.label) for o in want]

@@ -48,7 +48,7 @@ def test_mot_folder_appears_only_when_published_and_reads_back(tmp_path: Path) -
     mot.add_frame(1, np.array([[1.0, 2.0, 3.0, 4.0]]), np.array([0.75]), np.array([9]), np.array([[5.0, 6.0, 7.0, 8.0]]),
                   np.array([[1.5, -2.5]]), {"frame": 1}, ("car",))
     mot.add_frame(2, np.zeros((0, 4)), np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 4)), np.zeros((0, 2)),
-                  {"frame": 2})
+                  {"frame": 2}, ())
     mot.finish("run", 10.0, 2, 64, 48, np.array([[0.0, 1.0, 2.0, 0.5]]), CameraCalibration.from_fov(64, 48, 60.0))
     mot.publish(overwrite=False)
     target = tmp_path / "run_mot"
