@@ -1,16 +1,17 @@
-"""Side-by-side benchmark of our tracker and re-implemented peers (SORT, IOU tracker, ByteTrack) on MOT15.
+"""Side-by-side benchmark of our tracker and its peers (SORT, IOU tracker, ByteTrack, norfair) on MOT15.
 
     .venv/bin/python benchmarks/peers.py [--mot15 DIR] [--seqs A B] [--json OUT] [--markdown OUT] [--repeats 3]
 
-All trackers see the same public detections (``det/det.txt``, ACF on these sequences) in the same run. For each
-peer: (a) its published defaults, with score thresholds converted to detector units by **score / 100** (ACF
-scores lie in about -0.3..127, the papers' thresholds assume [0, 1]); (b) a fixed 20-setting grid over its main
-knobs in detector units, reporting the best setting for HOTA, MOTA and IDF1 separately (that is tuning on the
-test sequences, so an optimistic bound for the peer). Metrics are combined over the sequences (TrackEval via
+All trackers see the same public detections (``det/det.txt``, ACF on these sequences) in the same run. The peers
+get the scores mapped to [0, 1] by ``clip(score / 100, 0, 1)`` (:mod:`benchmarks.peers.scores`; our tracker takes
+raw scores). For each peer: (a) its published defaults, (b) a grid of about 25 settings over its main knobs
+(:mod:`benchmarks.peers.registry`), reporting the best setting for HOTA, MOTA and IDF1 separately (that is
+tuning on the test sequences, so an optimistic bound for the peer). The IOU tracker decides whether to keep a
+track when the track ends, so it is labelled offline. Metrics are combined over the sequences (TrackEval via
 ``stmot_ros.evaluation``). Speed: tracker-only frames/s per sequence, detections pre-loaded, median of
-``--repeats`` interleaved runs, for every peer at its defaults and for our tracker with image features off.
-Our default preset (image features on) is scored from one ``track_sequence`` run (images decoded on the fly,
-decoding excluded from its fps).
+``--repeats`` interleaved runs, for every peer at its defaults and for our tracker with image features off; our
+presets with image features on are scored from one ``track_sequence`` run each (decoding excluded from its fps).
+The last lines state the best peer per metric (online peers, and all peers) and our margins over them.
 """
 from __future__ import annotations
 
@@ -19,13 +20,10 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import itertools  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -33,8 +31,10 @@ import numpy as np  # noqa: E402
 
 sys.path[0] = str(Path(__file__).resolve().parents[1])  # repo root, so that benchmarks.peers is the package
 
-from benchmarks.peers import bytetrack, iou_tracker, sort  # noqa: E402
-from benchmarks.peers.common import Frame, PeerOutput, rows_from_outputs  # noqa: E402
+from benchmarks.peers import norfair_peer  # noqa: E402
+from benchmarks.peers.common import rows_from_outputs  # noqa: E402
+from benchmarks.peers.registry import Peer, label, peers  # noqa: E402
+from benchmarks.peers.scores import ACF_MAP, map_frames  # noqa: E402
 from stmot_ros.cli import default_mot15  # noqa: E402
 from stmot_ros.core.config import preset  # noqa: E402
 from stmot_ros.core.fixed_lag import FixedLagOutput  # noqa: E402
@@ -43,64 +43,24 @@ from stmot_ros.evaluation import evaluate  # noqa: E402
 from stmot_ros.mot15 import MOTSequence, find_sequences, read_mot_file  # noqa: E402
 from stmot_ros.runner import track_sequence  # noqa: E402
 
-SCORE_SCALE = 100.0  # defaults: a [0, 1] threshold t of a paper becomes t * 100 in ACF units
 METRICS = ("HOTA", "MOTA", "IDF1")
-RunFn = Callable[[list[Frame], dict[str, Any], float], list[list[PeerOutput]]]
+OURS_PRESETS = ("default", "near-online")
+TableRow = tuple[str, str, dict[str, Any], dict[str, float] | None, str | None]
 
 
-@dataclass(frozen=True)
-class Peer:
-    """A peer tracker: ``run(frames, settings, frame_rate)``, its defaults (detector units) and a 20-point grid."""
-
-    name: str
-    run: RunFn
-    defaults: dict[str, Any]
-    grid: list[dict[str, Any]] = field(default_factory=list)
+def margins(ours: dict[str, Any], best: dict[str, tuple[str, float]]) -> str:
+    """"+a HOTA, +b MOTA, +c IDF1" of ``ours`` over ``best`` (metric -> (peer, value))."""
+    return ", ".join(f"{ours[m] - best[m][1]:+.1f} {m}" for m in METRICS)
 
 
-def _sort(frames: list[Frame], s: dict[str, Any], frame_rate: float) -> list[list[PeerOutput]]:
-    return sort.run(frames, sort.SortParams(**s))
-
-
-def _iou(frames: list[Frame], s: dict[str, Any], frame_rate: float) -> list[list[PeerOutput]]:
-    return iou_tracker.run(frames, iou_tracker.IOUParams(**s))
-
-
-def _byte(frames: list[Frame], s: dict[str, Any], frame_rate: float) -> list[list[PeerOutput]]:
-    return bytetrack.run(frames, bytetrack.ByteParams(**s, frame_rate=frame_rate))
-
-
-def peers() -> list[Peer]:
-    """The three peers with defaults and grids; every score threshold in ACF detector units."""
-    sort_grid = [{"score_threshold": st, "iou_threshold": it, "max_age": ma, "min_hits": mh}
-                 for st, it, (ma, mh) in itertools.product([-np.inf, 10.0, 20.0, 30.0, 40.0], [0.3, 0.2],
-                                                           [(1, 3), (3, 2)])]
-    iou_grid = [{"sigma_l": sl, "sigma_h": sh, "sigma_iou": si, "t_min": tm}
-                for (sl, sh), si, tm in itertools.product([(0.0, 30.0), (0.0, 50.0), (0.0, 70.0), (10.0, 50.0),
-                                                           (20.0, 60.0)], [0.3, 0.5], [2, 5])]
-    byte_grid = [{"track_thresh": tt, "new_track_thresh": tt + 10.0, "low_thresh": lt, "match_thresh": mt}
-                 for tt, lt, mt in itertools.product([20.0, 30.0, 40.0, 50.0, 60.0], [0.0, 10.0], [0.8, 0.7])]
-    return [
-        Peer("SORT", _sort, {"score_threshold": -np.inf, "iou_threshold": 0.3, "max_age": 1, "min_hits": 3},
-             sort_grid),
-        Peer("IOU tracker", _iou, {"sigma_l": 0.0 * SCORE_SCALE, "sigma_h": 0.5 * SCORE_SCALE,
-                                   "sigma_iou": 0.5, "t_min": 2}, iou_grid),
-        Peer("ByteTrack", _byte, {"track_thresh": 0.6 * SCORE_SCALE, "new_track_thresh": 0.7 * SCORE_SCALE,
-                                  "low_thresh": 0.1 * SCORE_SCALE, "match_thresh": 0.8, "track_buffer": 30},
-             byte_grid),
-    ]
-
-
-def label(settings: dict[str, Any]) -> str:
-    """Compact ``key=value`` text of a setting (``-inf`` shown as ``off``)."""
-    short = {"score_threshold": "score>=", "iou_threshold": "iou", "max_age": "age", "min_hits": "hits",
-             "sigma_l": "σl", "sigma_h": "σh", "sigma_iou": "σiou", "t_min": "tmin", "track_thresh": "high",
-             "new_track_thresh": "new", "low_thresh": "low", "match_thresh": "match", "track_buffer": "buffer"}
-    parts = []
-    for k, v in settings.items():
-        v = "off" if isinstance(v, float) and np.isinf(v) else f"{v:g}" if isinstance(v, float) else str(v)
-        parts.append(f"{short.get(k, k)}{'' if short.get(k, '').endswith('=') else '='}{v}")
-    return " ".join(parts) or "defaults"
+def best_peers(results: list[dict[str, Any]], online_only: bool) -> dict[str, tuple[str, float]]:
+    """Per metric, (peer title, value) of the best peer row (defaults or grid)."""
+    rows = [r for r in results if r["peer"] != "ours" and (r["online"] or not online_only)]
+    out = {}
+    for m in METRICS:
+        r = max(rows, key=lambda r: r["combined"][m])
+        out[m] = (r["title"], float(r["combined"][m]))
+    return out
 
 
 def main() -> int:
@@ -119,17 +79,18 @@ def main() -> int:
     gts = {s.info.name: (read_mot_file(s.info.path / "gt" / "gt.txt", "gt", s.info.length), s.info.length)
            for s in seqs}
     dets = {s.info.name: [s.detections[f] for f in s.frames()] for s in seqs}
-    frames = {n: [(d.boxes, d.scores) for d in ds] for n, ds in dets.items()}
+    frames = {n: map_frames([(d.boxes, d.scores) for d in ds], ACF_MAP) for n, ds in dets.items()}
     rate = {s.info.name: s.info.frame_rate for s in seqs}
+    if not norfair_peer.available():
+        print("norfair is not installed (pip install norfair): its rows are left out", file=sys.stderr)
 
     def score(rows: dict[str, np.ndarray]) -> dict[str, Any]:
         return evaluate(gts, rows).to_json()
 
-    def run_peer(peer: Peer, settings: dict[str, Any]) -> dict[str, Any]:
+    def run_peer(peer: Peer, settings: dict[str, Any], kind: str) -> dict[str, Any]:
         rows = {n: rows_from_outputs(peer.run(frames[n], settings, rate[n])) for n in names}
-        return {"peer": peer.name, "settings": {k: (None if isinstance(v, float) and np.isinf(v) else v)
-                                                for k, v in settings.items()}, "label": label(settings),
-                **score(rows)}
+        return {"peer": peer.name, "title": peer.title, "online": peer.online, "kind": kind,
+                "settings": settings, "label": label(settings), **score(rows)}
 
     def run_ours(cfg: Any, n: str) -> tuple[float, np.ndarray]:
         tracker = Tracker(cfg)
@@ -146,9 +107,10 @@ def main() -> int:
 
     # ---- speed: tracker-only, detections pre-loaded, interleaved repeats, median
     bare = preset("default").replace(spatial=False, temporal=False)
-    peer_list = peers()
+    peer_list = peers("mot15")
+    bare_name = "ours (no image features)"
     times: dict[str, dict[str, list[float]]] = {p.name: {n: [] for n in names} for p in peer_list}
-    times["ours (no image features)"] = {n: [] for n in names}
+    times[bare_name] = {n: [] for n in names}
     bare_rows: dict[str, np.ndarray] = {}
     for _ in range(args.repeats):
         for n in names:
@@ -157,19 +119,19 @@ def main() -> int:
                 p.run(frames[n], p.defaults, rate[n])
                 times[p.name][n].append(time.perf_counter() - t0)
             elapsed, bare_rows[n] = run_ours(bare, n)
-            times["ours (no image features)"][n].append(elapsed)
+            times[bare_name][n].append(elapsed)
     fps = {k: {n: len(frames[n]) / statistics.median(v[n]) for n in names} for k, v in times.items()}
 
     # ---- accuracy
     results: list[dict[str, Any]] = []
-    table: list[tuple[str, str, dict[str, Any], dict[str, float] | None, str | None]] = []
+    table: list[TableRow] = []
     for p in peer_list:
-        d = run_peer(p, p.defaults) | {"kind": "defaults"}
+        d = run_peer(p, p.defaults, "defaults")
         results.append(d)
-        table.append((p.name, "defaults: " + label(p.defaults), d["combined"], fps[p.name], None))
+        table.append((p.title, "defaults: " + label(p.defaults), d["combined"], fps[p.name], None))
         grid = []
         for s in p.grid:
-            r = run_peer(p, s) | {"kind": "grid"}
+            r = run_peer(p, s, "grid")
             grid.append(r)
             c = r["combined"]
             print(f"{p.name:12s} HOTA {c['HOTA']:5.1f} MOTA {c['MOTA']:5.1f} IDF1 {c['IDF1']:5.1f} | {r['label']}",
@@ -177,15 +139,21 @@ def main() -> int:
         results.extend(grid)
         for m in METRICS:
             best = max(grid, key=lambda r: r["combined"][m])
-            table.append((p.name, f"best {m} of {len(grid)}: {best['label']}", best["combined"], None, m))
-    ours_bare = score(bare_rows) | {"peer": "ours", "kind": "no image features"}
-    runs = {s.info.name: track_sequence(s, preset("default")) for s in seqs}
-    ours = score({n: r.rows for n, r in runs.items()}) | {"peer": "ours", "kind": "default preset"}
-    ours_fps = {n: r.fps for n, r in runs.items()}
-    results += [ours_bare, ours]
-    table.append(("ours", "default preset (colour feature on; fps of 1 run)", ours["combined"], ours_fps, None))
-    table.append(("ours", "default preset, image features off", ours_bare["combined"],
-                  fps["ours (no image features)"], None))
+            table.append((p.title, f"best {m} of {len(grid)}: {best['label']}", best["combined"], None, m))
+    ours: dict[str, dict[str, Any]] = {}
+    ours_fps: dict[str, dict[str, float]] = {}
+    for name in OURS_PRESETS:
+        runs = {s.info.name: track_sequence(s, preset(name)) for s in seqs}
+        ours[name] = score({n: r.rows for n, r in runs.items()}) | {"peer": "ours", "kind": f"{name} preset",
+                                                                    "online": name != "near-online"}
+        ours_fps[name] = {n: r.fps for n, r in runs.items()}
+        results.append(ours[name])
+        note = "online" if name != "near-online" else "each frame reported 5 frames late"
+        table.append(("ours", f"{name} preset ({note}; colour feature on; fps of 1 run)", ours[name]["combined"],
+                      ours_fps[name], None))
+    ours_bare = score(bare_rows) | {"peer": "ours", "kind": "default preset, image features off", "online": True}
+    results.append(ours_bare)
+    table.append(("ours", "default preset, image features off", ours_bare["combined"], fps[bare_name], None))
 
     head = ("| peer | setting | HOTA | MOTA | IDF1 | IDS | FP | FN | " + " | ".join(f"fps {n}" for n in names) + " |")
     lines = [head, "|" + "---|" * (8 + len(names))]
@@ -194,19 +162,24 @@ def main() -> int:
         fcells = [f"{f[n]:.0f}" if f else "" for n in names]
         lines.append(f"| {peer_name} | {setting} | {' | '.join(vals)} | {c['IDS']} | {c['FP']} | {c['FN']} | "
                      + " | ".join(fcells) + " |")
-    ratio = {n: fps["ours (no image features)"][n] / fps["SORT"][n] for n in names}
-    lines.append("")
-    lines.append("Speed ratio, ours (image features off) / SORT, tracker-only fps: "
-                 + ", ".join(f"{n} {ratio[n]:.2f}x" for n in names) + ".")
+    ratio = {n: fps[bare_name][n] / fps["SORT"][n] for n in names}
+    best_online, best_all = best_peers(results, True), best_peers(results, False)
+    lines += ["", "Speed ratio, ours (image features off) / SORT, tracker-only fps: "
+              + ", ".join(f"{n} {ratio[n]:.2f}x" for n in names) + "."]
+    for title, best in (("online peer", best_online), ("peer, offline included", best_all)):
+        lines.append(f"Best {title}: " + ", ".join(f"{m} {v:.1f} ({p})" for m, (p, v) in best.items())
+                     + "; ours `default` " + margins(ours["default"]["combined"], best)
+                     + ", `near-online` " + margins(ours["near-online"]["combined"], best) + ".")
     md = "\n".join(lines) + "\n"
     print()
     print(md)
     elapsed = time.perf_counter() - t_start
     print(f"total {elapsed:.0f} s")
     if args.json:
-        args.json.write_text(json.dumps({"results": results, "fps": fps, "ours_default_fps": ours_fps,
+        args.json.write_text(json.dumps({"results": results, "fps": fps, "ours_fps": ours_fps,
                                          "fps_ratio_ours_no_features_to_sort": ratio,
-                                         "score_scale_for_defaults": SCORE_SCALE, "seconds": elapsed},
+                                         "best_online_peer": best_online, "best_peer": best_all,
+                                         "score_map": ACF_MAP.describe(), "seconds": elapsed},
                                         indent=1) + "\n")
     if args.markdown:
         args.markdown.write_text(md)

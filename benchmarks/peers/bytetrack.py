@@ -1,23 +1,31 @@
 """ByteTrack association (Zhang et al., "ByteTrack: Multi-Object Tracking by Associating Every Detection Box",
-ECCV 2022), written from the paper's Algorithm 1 and implementation details.
+ECCV 2022), written from the paper's Algorithm 1 and checked step by step against the authors' release
+(``yolox/tracker/byte_tracker.py`` and ``matching.py`` of ifzhang/ByteTrack).
 
 Kalman filter as in DeepSORT: state [cx, cy, a, h, vcx, vcy, va, vh] (centre px, aspect w/h, height px),
 constant velocity, noise proportional to the box height (position weight 1/20, velocity 1/160). Per frame:
-1. split detections into high (score > ``track_thresh``) and low (``low_thresh`` < score <= ``track_thresh``);
+1. split detections into high (score > ``track_thresh``) and low (``low_thresh`` < score < ``track_thresh``;
+   a score equal to ``track_thresh`` is in neither, as in the release);
 2. predict every track (a lost track's height velocity is zeroed);
-3. first association: confirmed + lost tracks vs high detections, cost 1 - IoU, matches with cost <=
-   ``match_thresh`` (0.8, i.e. IoU >= 0.2); matched lost tracks are re-activated with their old id;
-4. second association: the still unmatched *tracked* tracks vs low detections, cost <= ``second_match_thresh``
-   (0.5); tracks still unmatched become lost;
-5. unconfirmed (one-frame-old) tracks vs the remaining high detections, cost <= ``unconfirmed_match_thresh``
-   (0.7); unmatched unconfirmed tracks are deleted;
+3. first association: confirmed + lost tracks vs high detections, cost 1 - IoU, or with ``fuse_score``
+   1 - IoU * score (the release's ``fuse_score``, on unless its ``mot20`` flag is set, so on in its MOT17
+   setting); matches with cost <= ``match_thresh``; matched lost tracks are re-activated with their old id;
+4. second association: the still unmatched *tracked* tracks vs low detections, cost 1 - IoU (never fused)
+   <= ``second_match_thresh`` (0.5); tracks still unmatched become lost;
+5. unconfirmed (one-frame-old) tracks vs the remaining high detections, cost as in step 3 (fused with
+   ``fuse_score``) <= ``unconfirmed_match_thresh`` (0.7); unmatched unconfirmed tracks are deleted;
 6. remaining high detections with score >= ``new_track_thresh`` start unconfirmed tracks (confirmed at once in
    the first frame); lost tracks older than ``track_buffer * frame_rate / 30`` frames are deleted; a lost track
    overlapping a tracked one with IoU > 0.85 is a duplicate and the younger of the two is dropped.
-Reported: confirmed tracks updated this frame, box = Kalman posterior box (tlwh pixels), score = the detection's.
-IoU only (no score fusion, no appearance), no minimum box area, as the paper's MOT17 setting. Scores and all
-score thresholds are in detector units; defaults are the paper's values for [0, 1] scores (track_thresh 0.6,
-low 0.1, new track = track_thresh + 0.1).
+Reported: confirmed tracks updated this frame, box = Kalman posterior box (tlwh pixels), score = the detection's;
+boxes of area <= ``min_box_area`` px^2 or with width / height > ``max_aspect`` are left out of the output (not
+out of the tracker), as the release's MOT evaluation does (its MOT17 setting: 100 px^2 and 1.6, a pedestrian
+prior; both off by default here). No appearance.
+
+Score thresholds are in the units of the scores given; ``fuse_score`` needs scores in [0, 1], so a benchmark
+maps its detector's scores first (:mod:`benchmarks.peers.scores`). The defaults are the release's MOT17
+evaluation setting (``tools/track.py``): track_thresh 0.6, match_thresh 0.9, track_buffer 30, fuse_score on
+(``mot20`` off); low 0.1, new track = track_thresh + 0.1, second 0.5 and unconfirmed 0.7 are fixed there.
 """
 from __future__ import annotations
 
@@ -36,17 +44,21 @@ _H = np.eye(4, 8)
 
 @dataclass(frozen=True)
 class ByteParams:
-    """Score thresholds in detector units; ``*_match_thresh`` are maximum 1 - IoU costs; ``track_buffer`` frames
-    at 30 fps a lost track is kept (scaled by ``frame_rate`` / 30)."""
+    """Score thresholds in the units of the scores given; ``*_match_thresh`` are maximum costs (1 - IoU, or
+    1 - IoU * score where ``fuse_score`` applies); ``track_buffer`` frames at 30 fps a lost track is kept (scaled
+    by ``frame_rate`` / 30); ``min_box_area`` px^2 and ``max_aspect`` (w / h) filter the output only."""
 
     track_thresh: float = 0.6
     low_thresh: float = 0.1
     new_track_thresh: float = 0.7
-    match_thresh: float = 0.8
+    match_thresh: float = 0.9
+    fuse_score: bool = True
     second_match_thresh: float = 0.5
     unconfirmed_match_thresh: float = 0.7
     track_buffer: int = 30
     frame_rate: float = 30.0
+    min_box_area: float = 0.0
+    max_aspect: float = float("inf")
 
 
 def _xyah(box: np.ndarray) -> np.ndarray:
@@ -91,6 +103,12 @@ class _Track:
         return np.array([cx - w / 2.0, cy - h / 2.0, w, h])
 
 
+def association_cost(iou: np.ndarray, scores: np.ndarray, fuse_score: bool) -> np.ndarray:
+    """Cost of (track, detection) pairs from their IoU (tracks x detections): 1 - IoU, or with ``fuse_score``
+    1 - IoU * score of the detection (column), as the release's ``matching.fuse_score``."""
+    return 1.0 - (iou * scores[None, :] if fuse_score else iou)
+
+
 def _boxes(tracks: list[_Track]) -> np.ndarray:
     return np.array([t.tlwh for t in tracks]).reshape(-1, 4)
 
@@ -106,9 +124,10 @@ class ByteTrack:
         self._next_id = 1
 
     def _match(self, tracks: list[_Track], boxes: np.ndarray, scores: np.ndarray, idx: np.ndarray,
-               thresh: float) -> tuple[list[_Track], np.ndarray]:
-        """Update ``tracks`` matched to detections ``idx``; returns (unmatched tracks, unmatched det indices)."""
-        cost = 1.0 - iou_matrix(_boxes(tracks), boxes[idx])
+               thresh: float, fuse: bool) -> tuple[list[_Track], np.ndarray]:
+        """Update ``tracks`` matched to detections ``idx`` (cost :func:`association_cost`); returns (unmatched
+        tracks, unmatched det indices)."""
+        cost = association_cost(iou_matrix(_boxes(tracks), boxes[idx]), scores[idx], fuse)
         matches, ut, ud = assign(cost, thresh)
         for t, d in matches:
             tracks[t].update(boxes[idx[d]], float(scores[idx[d]]), self.frame_count)
@@ -119,16 +138,16 @@ class ByteTrack:
         p = self.params
         self.frame_count += 1
         high = np.flatnonzero(scores > p.track_thresh)
-        low = np.flatnonzero((scores > p.low_thresh) & (scores <= p.track_thresh))
+        low = np.flatnonzero((scores > p.low_thresh) & (scores < p.track_thresh))
         unconfirmed = [t for t in self.tracked if not t.confirmed]
         pool = [t for t in self.tracked if t.confirmed] + self.lost
         for t in pool + unconfirmed:
             t.predict()
-        left, high_left = self._match(pool, boxes, scores, high, p.match_thresh)
+        left, high_left = self._match(pool, boxes, scores, high, p.match_thresh, p.fuse_score)
         left_tracked = [t for t in left if t.state == _Track.TRACKED]
         still_lost = [t for t in left if t.state == _Track.LOST]
-        newly_lost, _ = self._match(left_tracked, boxes, scores, low, p.second_match_thresh)
-        _, high_left = self._match(unconfirmed, boxes, scores, high_left, p.unconfirmed_match_thresh)
+        newly_lost, _ = self._match(left_tracked, boxes, scores, low, p.second_match_thresh, False)
+        _, high_left = self._match(unconfirmed, boxes, scores, high_left, p.unconfirmed_match_thresh, p.fuse_score)
         for t in newly_lost:
             t.state = _Track.LOST
         # tracked now: matched confirmed/lost tracks and matched unconfirmed ones (unmatched unconfirmed die)
@@ -141,7 +160,8 @@ class ByteTrack:
         max_lost = int(p.frame_rate / 30.0 * p.track_buffer)
         lost = [t for t in newly_lost + still_lost if self.frame_count - t.end <= max_lost]
         self.tracked, self.lost = _remove_duplicates(tracked, lost, self.frame_count)
-        return [PeerOutput(t.id, t.tlwh, t.score) for t in self.tracked if t.confirmed]
+        out = [PeerOutput(t.id, t.tlwh, t.score) for t in self.tracked if t.confirmed]
+        return [o for o in out if o.box[2] * o.box[3] > p.min_box_area and o.box[2] / o.box[3] <= p.max_aspect]
 
 
 def _remove_duplicates(tracked: list[_Track], lost: list[_Track], frame: int) -> tuple[list[_Track], list[_Track]]:

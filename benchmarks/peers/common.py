@@ -14,12 +14,12 @@ from stmot_ros.core.detection import iou_matrix
 
 __all__ = ["PeerOutput", "iou_matrix", "assign", "rows_from_outputs"]
 
-Frame = tuple[np.ndarray, np.ndarray]  # (boxes (N, 4) tlwh px, scores (N,) detector units)
+Frame = tuple[np.ndarray, np.ndarray]  # (boxes (N, 4) tlwh px, scores (N,) as given to the peer)
 
 
 @dataclass(frozen=True)
 class PeerOutput:
-    """One reported track in one frame: ``track_id`` (>= 1), ``box`` (4,) tlwh pixels, ``score`` (detector units)."""
+    """One reported track in one frame: ``track_id`` (>= 1), ``box`` (4,) tlwh pixels, ``score`` (as given)."""
 
     track_id: int
     box: np.ndarray

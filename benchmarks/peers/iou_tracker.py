@@ -12,7 +12,7 @@ returns the per-frame outputs of the whole sequence. This is how the paper defin
 causal/online tracker in that respect (its association is online, its output filtering is not).
 
 Boxes in and out are tlwh pixels; the reported boxes are the detection boxes (no smoothing), the score that of
-the detection. Scores and ``sigma_l``/``sigma_h`` are in detector units. Defaults are the values the authors
+the detection. ``sigma_l``/``sigma_h`` are in the units of the scores given. Defaults are the values the authors
 give for their MOT runs on [0, 1] detector scores (sigma_l 0, sigma_h 0.5, sigma_iou 0.5, t_min 2).
 """
 from __future__ import annotations

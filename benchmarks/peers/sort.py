@@ -8,7 +8,8 @@ frames. Output rule of the authors' release: a track is reported in a frame when
 and (``hit_streak >= min_hits`` or ``frame_count <= min_hits``), where hit_streak counts consecutive updated
 frames after its birth frame; the reported box is the Kalman (posterior) state box, the score that of the
 matched detection. Boxes in and out are tlwh pixels. Defaults are the published ones (max_age 1, min_hits 3,
-IoU 0.3, every detection used); ``score_threshold`` (detector units) is an addition for the grid, off by default.
+IoU 0.3, every detection used); ``score_threshold`` (in the units of the scores given) is an addition for
+the grid, off by default.
 Noise constants are the published defaults: R = diag(1, 1, 10, 10), P0 = diag(10, 10, 10, 10, 1e4, 1e4, 1e4),
 Q = diag(1, 1, 1, 1, 1e-2, 1e-2, 1e-4).
 """
@@ -34,7 +35,7 @@ _Q = np.diag([1.0, 1.0, 1.0, 1.0, 1e-2, 1e-2, 1e-4])
 @dataclass(frozen=True)
 class SortParams:
     """``max_age`` frames a track may go unmatched; ``min_hits`` consecutive updates before it is reported;
-    ``iou_threshold`` minimum IoU of a match; ``score_threshold`` detections below it (detector units) dropped."""
+    ``iou_threshold`` minimum IoU of a match; ``score_threshold`` detections below it dropped."""
 
     max_age: int = 1
     min_hits: int = 3

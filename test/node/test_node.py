@@ -450,3 +450,17 @@ def test_the_vehicle_profile_parses_and_the_node_runs_with_it(tmp_path: Path) ->
             _run_frames(h, range(6))
     log = (tmp_path / "node.log").read_text()
     assert "Traceback" not in log and "Error" not in log, log
+
+
+def test_a_parameter_value_ros_cannot_parse_is_one_line_and_exit_2() -> None:
+    """A -p value that is not YAML (an unquoted mapping for class_overrides): rcl refuses it in rclpy.init; that
+    was a traceback and exit 1."""
+    import subprocess
+    import sys
+    with claim_domain() as claim:
+        proc = subprocess.run([sys.executable, "-m", "stmot_ros.cli", "node", "--ros-args", "-p",
+                               "class_overrides:={pedestrian: {min_hits: 2}}"], env=claim.env(),
+                              capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    ours = [line for line in proc.stderr.splitlines() if line.startswith("stmot_node:")]
+    assert len(ours) == 1 and "the ROS arguments were refused" in ours[0] and "Traceback" not in proc.stderr
