@@ -8,8 +8,9 @@ order of precedence:
 1. another node publishing the node's tracks topic (the node started twice): ERROR, naming them;
 2. peers with incompatible QoS: WARN (ERROR if the rules below say so), naming topic and peer, first;
 3. no input at all: OK while waiting for the first frame, WARN once frames came;
-4. images without detections or detections without images: ERROR, saying which topic to check (not when the
-   node runs without images: detection arrays are then its frames);
+4. images without detections or detections without images (one arriving for half a second and none of the
+   other in the rate window): ERROR, saying which topic to check (not when the node runs without images:
+   detection arrays are then its frames);
 5. every recent image, or every recent detection array, rejected: ERROR with the reason;
 6. WARN, each that applies: overloaded (the frames' processing time above the source's frame period, or frames
    dropped for waiting too long), with the figures; processing p99 above ``max_processing_ms``; some recent
@@ -84,11 +85,11 @@ def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats
         if errors:  # the input stopped, and what came last was all rejected: that stays the news
             return "ERROR", "; ".join(errors) + "; no input since"
         return ("WARN", "no input") if stats.frames else ("OK", "waiting for input")
-    # "no messages in the rate window", not "no rate yet": right after start-up the second kind may have sent
-    # one message only, which has no rate but is not missing
-    if rates.get("rate_image_hz", 0.0) > 0 and not _received(stats, "detections"):
+    # one kind missing: none of it in the rate window while the other has come for MISSING_AFTER_S (right after
+    # start-up, or when the node reads one queue ahead of the other, the second kind may be a few frames late)
+    if _arriving(stats, "image") and not _received(stats, "detections"):
         return "ERROR", "images arrive but no detections: check the detections topic"
-    if v.get("use_images", True) and rates.get("rate_detections_hz", 0.0) > 0 and not _received(stats, "image"):
+    if v.get("use_images", True) and _arriving(stats, "detections") and not _received(stats, "image"):
         return "ERROR", "detections arrive but no images: check the image topic and image_transport"
     if errors:
         return "ERROR", "; ".join(errors)
@@ -113,6 +114,16 @@ def _input_health(v: dict[str, object], settings: NodeSettings, stats: NodeStats
         if calibration:
             problems.append(calibration)
     return ("WARN", "; ".join(problems)) if problems else ("OK", "tracking")
+
+
+MISSING_AFTER_S = 0.5
+"""Seconds one input must have been arriving before the other's absence is an ERROR."""
+
+
+def _arriving(stats: NodeStats, topic: str) -> bool:
+    """Whether ``topic``'s messages have come for at least :data:`MISSING_AFTER_S` within the rate window."""
+    meter = stats.rates.get(topic)
+    return meter is not None and meter.covered >= MISSING_AFTER_S
 
 
 def _received(stats: NodeStats, topic: str) -> int:

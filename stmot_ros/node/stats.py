@@ -41,6 +41,11 @@ class RateMeter:
         yet, but it did arrive)."""
         return len(self._times)
 
+    @property
+    def covered(self) -> float:
+        """Seconds between the oldest and the newest message the window holds (0 with fewer than two)."""
+        return self._times[-1] - self._times[0] if len(self._times) > 1 else 0.0
+
     def _trim(self, now: float) -> None:
         while self._times and now - self._times[0] > self.window:
             self._times.popleft()

@@ -154,6 +154,11 @@ def test_one_message_of_the_second_kind_is_not_a_missing_topic() -> None:
     stats.tick("detections", NOW)
     assert _values(stats)["rate_detections_hz"] == 0.0
     assert _status(stats) == ("OK", "tracking")
+    early = _streaming()
+    for k in range(3):  # images for 0.2 s and no detection yet: a start-up, not a missing topic
+        early.tick("image", NOW - 0.2 + k / 10)
+    early.frames = 0
+    assert _status(early)[0] != "ERROR"
     stats.detections.add("detection array rejected: boxes invalid")
     assert _status(stats)[0] == "ERROR" and _status(stats)[1].startswith("every detection array of the last 1")
 

@@ -118,7 +118,10 @@ def test_every_image_or_detection_array_rejected_is_an_error_with_the_reason(tmp
                     d.bbox.center.position.x, d.bbox.size_x, d.bbox.size_y = float("nan"), 10.0, 20.0
                     arr.detections.append(d)
                 h.pub_dets.publish(arr)
-        level, message, _ = _wait_diag(h, "an ERROR", lambda lv, m, v: lv == 2)
+        # the ERROR that names the reason (a start-up ERROR of another rule would not say it; that rule waits
+        # half a second of one input without the other: test/node/test_health.py)
+        level, message, _ = _wait_diag(h, "an ERROR naming the rejected input",
+                                       lambda lv, m, v: lv == 2 and m.startswith("every "))
         if bad == "image":
             assert message.startswith("every image of the last ") and "yuv422" in message, message
         else:
