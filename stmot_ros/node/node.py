@@ -59,10 +59,9 @@ def _run(args: list[str], stop: StopRequest) -> int:
     from stmot_ros.node.tracker_node import StmotNode
     if stop:
         return 0
-    from rclpy._rclpy_pybind11 import RCLError  # the error type rclpy raises; not exported elsewhere
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as e:  # e.g. a -p value that is not YAML: say what ROS said, on one line
+    except RuntimeError as e:  # rcl's RCLError: e.g. a -p value that is not YAML; say what ROS said, on one line
         print(f"stmot_node: error: the ROS arguments were refused: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     node: StmotNode | None = None
