@@ -7,9 +7,10 @@ hands the frames over in stamp order (``on_frame``). Without images (``images=Fa
 wait and restart rules:
 
 * **The odometry wait.** With calibration on, a frame waits up to ``odom_wait`` s (``clock``) for an odometry
-  sample at or after its stamp, so that its ego pose is interpolated (eq. 1) rather than extrapolated. The first
-  frames wait as long for the first camera_info and odometry, which come on their own topics and may come after
-  them; once one such wait has run out, no frame waits for them again. At most ``sync_queue`` frames wait.
+  sample at or after its stamp, so that its ego pose is interpolated between two samples rather than
+  extrapolated. The first frames wait as long for the first camera_info, odometry and (``camera_from_tf``)
+  camera mount from ``/tf_static``, which come on their own topics and may come after them; once one such wait
+  has run out, no frame waits for them again. At most ``sync_queue`` frames wait.
 * **Restarts.** A stamp more than :data:`TIME_JUMP_BACK_NS` older than the last frame's means the source
   restarted (a looped bag): the frames waiting are handed over, ``on_restart(reason, stamp_ns)`` is called (the
   node resets the tracker and what follows it; the new stream's odometry stays) and pairing starts afresh. For
@@ -132,7 +133,7 @@ class FrameAssembler(Generic[I, D]):
             if not force and len(self._waiting) <= self._settings.sync_queue and self._needs_inputs(stamp_ns):
                 if self._clock() < deadline:
                     return
-                if self._calibration.missing_first_inputs():  # they did not come in time: no frame waits again
+                if self._waits_for_first_inputs():  # they did not come in time: no frame waits for them again
                     self._first_wait_over = True
                     self._stats.first_inputs_timeouts += 1
                 else:
@@ -147,6 +148,7 @@ class FrameAssembler(Generic[I, D]):
         s = self._settings
         if not (s.calibrate and s.odom_wait > 0):
             return False
-        if self._calibration.missing_first_inputs():
-            return not self._first_wait_over
-        return self._calibration.odometry_behind(stamp_ns)
+        return self._waits_for_first_inputs() or self._calibration.odometry_behind(stamp_ns)
+
+    def _waits_for_first_inputs(self) -> bool:
+        return not self._first_wait_over and self._calibration.missing_first_inputs()

@@ -176,8 +176,10 @@ class CalibrationState:
         return None if len(self.poses) else "no odometry"
 
     def missing_first_inputs(self) -> bool:
-        """No camera_info or no odometry has come yet."""
-        return self.calibration is None or not len(self.poses)
+        """No camera_info or no odometry has come yet, or (``camera_from_tf``) no camera mount from /tf_static:
+        a frame tracked before the mount came would be placed with ``camera_height`` / ``camera_pitch``."""
+        return self.calibration is None or not len(self.poses) or \
+            (self._settings.camera_from_tf and self._mount is None)
 
     def odometry_behind(self, stamp_ns: int) -> bool:
         """The camera model is known and the newest odometry is older than ``stamp_ns`` (a frame of that stamp

@@ -77,13 +77,13 @@ NODE_SPECS: dict[str, FieldSpec] = {
                                 "image's frame) when it is published; camera_height/camera_pitch otherwise."),
     "camera_height": FieldSpec("Camera mount height above the ground (m).", 0.01, 100.0),
     "camera_pitch": FieldSpec("Camera pitch below the horizon (rad, positive looks down).", -1.5, 1.5),
-    "odom_buffer": FieldSpec("Seconds of odometry kept for interpolating the ego pose (eq. 1).", 0.1, 600.0),
+    "odom_buffer": FieldSpec("Seconds of odometry kept for interpolating the ego pose between samples.", 0.1, 600.0),
     "max_odom_gap": FieldSpec("Largest odometry gap (s) interpolated across; beyond it calibration is skipped "
                               "for the frame.", 0.001, 60.0),
     "odom_wait": FieldSpec("With calibration: a frame waits at most this long (s, wall time) for an odometry sample "
-                           "at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, "
-                           "and the first frames for the first camera_info and odometry (once in vain: not "
-                           "again); 0 never waits.", 0.0, 5.0),
+                           "at or after its stamp, so that its ego pose is interpolated between two samples, not "
+                           "extrapolated, and the first frames for the first camera_info, odometry and (with "
+                           "camera_from_tf) camera mount (once in vain: not again); 0 never waits.", 0.0, 5.0),
     "max_queue_delay": FieldSpec("Overload bound: a frame whose image or detections waited longer than this (s) in "
                                  "the subscription queue (the node busy with earlier frames) is dropped unprocessed "
                                  "and counted (dropped_overload), so that latency stays bounded; 0: never dropped.",

@@ -123,7 +123,7 @@ class StmotNode(Node):
             from tf2_msgs.msg import TFMessage
             latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self._subscribe(TFMessage, "/tf_static", self._calibration.tf_static, latched)
+            self._subscribe(TFMessage, "/tf_static", self._on_tf_static, latched)
         raw_endpoints = [RawEndpoint(sub.topic_name, COMPRESSED_IMAGE if kind == "compressed" else IMAGE, True)
                          for kind, sub in self._image_subs.items()]
         raw_endpoints += [RawEndpoint(self._det_sub.topic_name, DETECTION_ARRAY, True),
@@ -204,6 +204,10 @@ class StmotNode(Node):
     def _on_camera_info(self, msg: Any) -> None:
         if self._calibration.camera_info(msg):
             self._assembler.release()  # frames waiting for their first camera_info may go
+
+    def _on_tf_static(self, msg: Any) -> None:
+        self._calibration.tf_static(msg)
+        self._assembler.release()  # frames waiting for the camera mount may go
 
     def _on_odom(self, msg: Any) -> None:
         if self._calibration.odometry(msg):

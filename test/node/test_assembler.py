@@ -89,6 +89,22 @@ def test_the_first_inputs_are_waited_for_once() -> None:
     assert run.stamps() == [0, 1] and run.stats.first_inputs_timeouts == 1
 
 
+def test_after_the_first_inputs_wait_frames_still_wait_for_odometry() -> None:
+    """An input that never comes (a stack without /tf_static: no camera mount) ends the first inputs' wait,
+    not the odometry wait of every later frame."""
+    cal = FakeCalibration(first_inputs=False, newest_odom_ns=T0)
+    run = Run(cal, odom_wait=0.1)
+    run.frame(0)
+    run.clock.t += 0.2
+    run.a.release()
+    assert run.stamps() == [0] and run.stats.first_inputs_timeouts == 1
+    run.frame(1)                                              # odometry is behind frame 1: it waits
+    assert run.stamps() == [0] and run.a.waiting == 1
+    run.clock.t += 0.2
+    run.a.release()
+    assert run.stamps() == [0, 1] and run.stats.odom_timeouts == 1 and run.stats.first_inputs_timeouts == 1
+
+
 def test_zero_odom_wait_never_waits() -> None:
     run = Run(FakeCalibration(first_inputs=False), odom_wait=0.0)
     run.frame(0)

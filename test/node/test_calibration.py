@@ -34,7 +34,7 @@ def _odom(stamp_ns: int, x: float = 0.0, frame: str = "odom") -> object:
 
 
 def test_camera_model_and_interpolated_pose() -> None:
-    state, stats, logger, _ = _state(camera_height=1.5, camera_pitch=0.1)
+    state, stats, logger, _ = _state(camera_height=1.5, camera_pitch=0.1, camera_from_tf=False)
     assert state.inputs(T0) == (None, None) and state.missing_first_inputs()
     assert logger.lines["warning"] == ["no camera_info received: world placement and safe distance are off"]
     assert state.camera_info(camera_info(f, T0, "cam", CALIB))
@@ -45,7 +45,7 @@ def test_camera_model_and_interpolated_pose() -> None:
     assert state.odometry(_odom(T0, 0.0, "map")) and state.odometry(_odom(T0 + NS // 10, 1.0, "map"))
     assert state.odom_frame == "map" and state.calibrated and not state.missing_first_inputs()
     camera, pose = state.inputs(T0 + NS // 20)
-    assert camera is state.camera and pose is not None and pose.x == pytest.approx(0.5)  # eq. 1
+    assert camera is state.camera and pose is not None and pose.x == pytest.approx(0.5)  # interpolated
     assert state.odometry_behind(T0 + NS // 5) and not state.odometry_behind(T0 + NS // 10)
     assert stats.rates["camera_info"] and stats.rates["odom"] and not stats.dropped
 
@@ -95,6 +95,20 @@ def test_mount_from_tf_static_and_from_parameters() -> None:
     state.settings = dataclasses.replace(state.settings, calibrate=False)
     warned = len(logger.lines["warning"])
     assert state.inputs(T0) == (None, None) and len(logger.lines["warning"]) == warned  # off: nothing warned
+
+
+def test_with_camera_from_tf_the_first_frames_wait_for_the_mount_too() -> None:
+    """Without it a frame tracked before /tf_static came is placed with camera_height (a KITTI bag at rate 1: the
+    camera_info and odometry of frame 0 can come before the latched mount)."""
+    state, _, _, _ = _state(camera_height=1.2)
+    state.camera_info(camera_info(f, T0, "camera", CALIB))
+    state.odometry(_odom(T0))
+    assert state.missing_first_inputs() and state.camera is not None and state.camera.mount_height == 1.2
+    state.tf_static(tf_message(f, [transform_stamped(f, T0, "base_link", "camera", (0.0, 0.0, 1.65),
+                                                     quaternion_from_matrix(optical_mount_rotation(0.0)))]))
+    assert not state.missing_first_inputs() and state.camera.mount_height == 1.65
+    state.settings = dataclasses.replace(state.settings, camera_from_tf=False)
+    assert not state.missing_first_inputs()
 
 
 def test_each_frames_calibration_outcome_names_what_is_missing() -> None:
