@@ -27,11 +27,11 @@ stmot_node:
     camera_height: 1.5
     # Camera pitch below the horizon (rad, positive looks down).
     camera_pitch: 0.0
-    # Seconds of odometry kept for interpolating the ego pose (eq. 1).
+    # Seconds of odometry kept for interpolating the ego pose between samples.
     odom_buffer: 10.0
     # Largest odometry gap (s) interpolated across; beyond it calibration is skipped for the frame.
     max_odom_gap: 0.5
-    # With calibration: a frame waits at most this long (s, wall time) for an odometry sample at or after its stamp, so that its ego pose is interpolated (eq. 1), not extrapolated, and the first frames for the first camera_info and odometry (once in vain: not again); 0 never waits.
+    # With calibration: a frame waits at most this long (s, wall time) for an odometry sample at or after its stamp, so that its ego pose is interpolated between two samples, not extrapolated, and the first frames for the first camera_info, odometry and (with camera_from_tf) camera mount (once in vain: not again); 0 never waits.
     odom_wait: 0.1
     # Overload bound: a frame whose image or detections waited longer than this (s) in the subscription queue (the node busy with earlier frames) is dropped unprocessed and counted (dropped_overload), so that latency stays bounded; 0: never dropped.
     max_queue_delay: 0.5
@@ -126,8 +126,10 @@ stmot_node:
     # weight_temporal: 0.1
     # Fusion weight of the motion (IoU) similarity.
     # weight_motion: 0.65
-    # Assigned pairs whose fused similarity is below this are rejected.
+    # The threshold on an assigned pair's fused similarity; what it does is set by association_rule.
     # match_threshold: 0.3
+    # What match_threshold means. 'gate': pairs below it are rejected (a track and a detection so unlike are not the same object) and every match updates the track's feature models. 'paper', the paper's literal rule: every pair the Hungarian algorithm assigns inside the search circle is the track's result, and only pairs at or above the threshold update its feature models (spatial, temporal, ILDA).
+    # association_rule: gate
     # Second association pass: low-score detections to unmatched tracks by IoU.
     # second_pass: true
     # Minimum IoU for a second-pass match.

@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-bad-images", action="store_true",
                    help="track a frame whose image is truncated or corrupt without image features (a warning "
                         "naming the file, a count at the end) instead of failing")
+    p.add_argument("--exits", action="store_true",
+                   help="also write <sequence>.exits.csv: each track that left the safe-distance circle, with "
+                        "its interpolated crossing time, point and box (eq. 1; needs calibration)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_kitti_args(p)
     _add_config_args(p)

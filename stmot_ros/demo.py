@@ -84,7 +84,7 @@ def run_demo(opts: DemoOptions) -> dict[str, float]:
         from tqdm import tqdm
         with tqdm(total=round(synth.duration * synth.fps), desc="generating", unit="frame", leave=False) as bar:
             generate(synth, bag, overwrite=True, on_frame=lambda _k: bar.update())
-        # odom_wait: a replay should interpolate every pose (eq. 1) even on a loaded machine; the bag has /odom
+        # odom_wait: a replay should interpolate every pose even on a loaded machine; the bag has /odom
         node_preset, tracker = "vehicle", ["-p", "preset:=vehicle", "-p", "odom_wait:=0.5"]
     else:
         from stmot_ros.bags.conversion import ConvertOptions, convert

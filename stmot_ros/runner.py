@@ -18,7 +18,7 @@ import numpy as np
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.multiclass import MultiClassTracker
-from stmot_ros.core.track import TrackOutput
+from stmot_ros.core.track import TrackExit, TrackOutput
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
 from stmot_ros.errors import DatasetError, ImageError, OutputError
 from stmot_ros.mot15 import MOTSequence, write_mot_results
@@ -33,7 +33,9 @@ def needs_images(cfg: TrackerConfig) -> bool:
 @dataclass(frozen=True)
 class TrackRun:
     """Result of tracking one sequence: MOTChallenge rows (K, 7) frame,id,x,y,w,h,score and timing;
-    ``bad_images`` the (frame, reason) of images tracked without image features (``skip_bad_images``)."""
+    ``bad_images`` the (frame, reason) of images tracked without image features (``skip_bad_images``);
+    ``exits`` the (frame, exit) of each track that left the safe-distance circle; ``calibrated`` whether frames
+    carried a camera model and ego poses (from a sidecar)."""
 
     name: str
     rows: np.ndarray
@@ -41,6 +43,8 @@ class TrackRun:
     tracker_seconds: float
     total_seconds: float
     bad_images: tuple[tuple[int, str], ...] = ()
+    exits: tuple[tuple[int, TrackExit], ...] = ()
+    calibrated: bool = False
 
     @property
     def fps(self) -> float:
@@ -70,6 +74,7 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
     side = _sidecar(seq) if calibrate else None
     rows: list[tuple[float, ...]] = []
     bad: list[tuple[int, str]] = []
+    exits: list[tuple[int, TrackExit]] = []
     tracker_time = 0.0
     t_start = time.perf_counter()
     for frame in seq.frames():
@@ -90,13 +95,15 @@ def track_sequence(seq: MOTSequence, cfg: TrackerConfig,
         tracker.step(FrameInput(seq.detections[frame], image, camera, pose))
         due = lagged.push(frame, tracker.last_snapshots)
         tracker_time += time.perf_counter() - t0
+        exits += [(frame, e) for e in tracker.exits]
         _add_rows(rows, due)
         if on_frame is not None:
             on_frame(frame)
     _add_rows(rows, lagged.flush())
     total = time.perf_counter() - t_start
     arr = np.array(rows, dtype=np.float64).reshape(-1, 7)
-    return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total, tuple(bad))
+    return TrackRun(seq.info.name, arr, len(seq.frames()), tracker_time, total, tuple(bad), tuple(exits),
+                    side is not None)
 
 
 def _sidecar(seq: MOTSequence) -> Sidecar | None:
@@ -134,12 +141,16 @@ def results_path(out_dir: Path, name: str) -> Path:
     return path
 
 
-def save_run(run: TrackRun, out_dir: Path) -> Path:
-    """Write ``out_dir/<sequence>.txt`` in MOTChallenge format atomically; returns the path. OutputError
-    naming the path when it cannot be written (the previous file, if any, is left as it was)."""
+def save_run(run: TrackRun, out_dir: Path, exits: bool = False) -> Path:
+    """Write ``out_dir/<sequence>.txt`` in MOTChallenge format atomically, and with ``exits`` its exits
+    (:mod:`stmot_ros.exits`); returns the results path. OutputError naming the path when one cannot be
+    written (the previous file, if any, is left as it was)."""
     prepare_output(out_dir)
     path = results_path(out_dir, run.name)
     write_mot_results(path, run.rows)
+    if exits:
+        from stmot_ros.exits import exits_path, write_exits
+        write_exits(exits_path(out_dir, run.name), run.exits)
     from stmot_ros.bags.completeness import remove_sidecar  # here: stmot_ros.bags loads rosbags
     remove_sidecar(path)  # these results are whole: an incomplete marker of earlier results does not apply
     return path

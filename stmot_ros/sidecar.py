@@ -8,7 +8,7 @@ MOT15 has neither, so tracking it skips the time-and-space calibration. A folder
 * ``odom.csv`` with columns ``t,x,y,yaw`` (seconds since frame 1, metres and radians in the odom frame), the
   format ``stmot convert --odom`` reads.
 
-With both, frame k gets the camera model and the ego pose interpolated at ``(k - 1) / fps`` (eq. 1).
+With both, frame k gets the camera model and the ego pose interpolated at ``(k - 1) / fps``.
 """
 from __future__ import annotations
 

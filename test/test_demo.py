@@ -35,7 +35,7 @@ def test_demo_runs_end_to_end(tmp_path: Path) -> None:
 def test_the_node_on_a_generated_drive_equals_offline_tracking(tmp_path: Path) -> None:
     """Calibration on (camera_info, /tf_static, odometry at 50 Hz between the frames): the demo's tracks through
     the node equal ``stmot track`` on the MOT folder with its calibration sidecar, row for row. The node waits
-    for the odometry sample after each frame (``odom_wait``), so eq. 1 interpolates as offline does."""
+    for the odometry sample after each frame (``odom_wait``), so the ego pose is interpolated as offline."""
     import numpy as np
 
     out = tmp_path / "demo"

@@ -38,11 +38,12 @@ def test_preset_floor(mot15: Path, preset_name: str, name: str) -> None:
     assert scores["HOTA"] >= hota - MARGIN, scores
 
 
-def test_paper_preset_runs_and_beats_the_papers_mota(mot15: Path) -> None:
-    """The paper reports MOTA 27.9 (MOT15 test set); its preset here must at least track sensibly."""
+def test_paper_preset_keeps_its_measured_figures(mot15: Path) -> None:
+    """The paper's steps taken literally (docs/fidelity.md): MOTA 36.4, IDF1 42.0 on TUD-Stadtmitte (the paper
+    reports MOTA 27.9 on the MOT15 test set)."""
     name = "TUD-Stadtmitte"
     seq = MOTSequence.open(mot15 / name)
     run = track_sequence(seq, preset("paper"))
     gt = read_mot_file(seq.info.path / "gt" / "gt.txt", "gt", seq.info.length)
     scores = evaluate({name: (gt, seq.info.length)}, {name: run.rows}).sequences[name]
-    assert scores["MOTA"] >= 45.0, scores
+    assert scores["MOTA"] >= 36.4 - MARGIN and scores["IDF1"] >= 42.0 - MARGIN, scores

@@ -100,11 +100,13 @@ def test_safe_distance_removes_exactly_the_objects_beyond_it(tmp_path: Path) -> 
 def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> None:
     """Generated scene, noise off: a lead car whose gap swings out to ~60 m. Its track ends when the car passes
     the 50 m circle; the recorded crossing time lies between the two frames around it, and the car's true
-    distance (its near face, where the box's foot row is) crosses 50 m there."""
+    distance (its near face, where the box's foot row is) crosses 50 m there. The crossing (eq. 1: time, odom
+    point and box interpolated to the circle) is where the truth, interpolated the same way, crosses it."""
     import json
 
     import numpy as np
 
+    from stmot_ros.core.calibration import EgoPose, crossing_fraction
     from stmot_ros.core.tracker import FrameInput, Tracker
     out = tmp_path / "s"
     assert main(["synth", "-o", str(out), "--preset", "clean", "--duration", "20", "--size", "640x360", "-q",
@@ -115,7 +117,7 @@ def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> N
     side = load_sidecar(mot, seq.info.frame_rate)
     assert side is not None
     tracker = Tracker(preset("vehicle").replace(spatial=False, safe_distance=50.0, size_priors=False))  # the foot
-    exits = []
+    exits, crossings = [], []
     for k in seq.frames():
         tracker.step(FrameInput(seq.detections[k], None, side.camera, side.pose(k)))
         exits += [(k, e) for e in tracker.exits]
@@ -132,3 +134,15 @@ def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> N
             i = fr["ids"].index(oid)
             return float(np.hypot(fr["near"][i][0] - fr["ego"][0], fr["near"][i][1] - fr["ego"][1]))
         assert near_distance(prev) <= 51.5 and near_distance(cur) >= 48.5, (near_distance(prev), near_distance(cur))
+        # eq. 1 against the truth: the car's near face where its true distance crosses 50 m, and its true box
+        i0, i1 = prev["ids"].index(oid), cur["ids"].index(oid)
+        s_true = crossing_fraction(prev["near"][i0], cur["near"][i1], EgoPose(prev["t"], *prev["ego"][:3]),
+                                   EgoPose(cur["t"], *cur["ego"][:3]), 50.0)
+        t_true = prev["t"] + s_true * (cur["t"] - prev["t"])
+        near_true = np.add(prev["near"][i0], s_true * np.subtract(cur["near"][i1], prev["near"][i0]))
+        box_true = np.add(prev["box"][i0], s_true * np.subtract(cur["box"][i1], prev["box"][i0]))
+        crossings.append((e.time - t_true, float(np.hypot(*(e.world_xy - near_true))),
+                          float(np.abs(e.box - box_true).max()), e.box[3]))
+    print("exits (time error s, point error m, box error px, box height px):", crossings)
+    for dt_err, point_err, box_err, height in crossings:
+        assert abs(dt_err) <= 0.1 * dt and point_err <= 0.25 and box_err <= 0.05 * height

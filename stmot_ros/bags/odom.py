@@ -3,7 +3,7 @@
 CSV: columns ``t,x,y,yaw`` (a header line naming them is optional), ``t`` in seconds since the first frame
 (frame k is at ``(k - 1) / fps``), ``x``, ``y`` in metres in ``odom``, ``yaw`` in rad; ``t`` strictly
 increasing and covering every frame (no extrapolation). Poses between samples are interpolated linearly, yaw on
-the short arc (``stmot_ros.core.calibration.PoseBuffer``, eq. 1 of the paper). The twist is the finite
+the short arc (``stmot_ros.core.calibration.PoseBuffer``). The twist is the finite
 difference between consecutive frames (forward, backward at the last frame), in ``base_link``.
 """
 from __future__ import annotations

@@ -19,6 +19,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from stmot_ros.mot15 import DEFAULT_FRAME_RATE, MOTSequence, find_sequences
+    from stmot_ros.exits import exits_path
     from stmot_ros.runner import prepare_output, results_path, save_run, track_sequence
     cfg = _config(args)
     kitti = _kitti_root(args.paths)
@@ -41,11 +42,16 @@ def cmd_track(args: argparse.Namespace) -> int:
             print(f"stmot track: warning: {path / 'seqinfo.ini'} is missing: size and length from the images, "
                   f"frame rate assumed {DEFAULT_FRAME_RATE:g} Hz (--frame-rate sets it)", file=sys.stderr)
         results_path(args.output, seq.info.name)  # a folder in the way fails before tracking
+        if args.exits:
+            exits_path(args.output, seq.info.name)
         with tqdm(total=len(seq.frames()), desc=seq.info.name, unit="frame", disable=args.quiet,
                   leave=False) as bar:
             run = track_sequence(seq, cfg, on_frame=lambda _f: bar.update(),
                                  skip_bad_images=args.skip_bad_images, on_bad_image=on_bad_image)
-        out = save_run(run, args.output)
+        out = save_run(run, args.output, exits=args.exits)
+        if args.exits and not run.calibrated:
+            print(f"stmot track: warning: {path}: no calibration sidecar, so no world placement and no exits "
+                  f"({seq.info.name}.exits.csv has the header alone)", file=sys.stderr)
         bad_images += len(run.bad_images)
         summary.append((run.name, run.frames, len(run.rows), run.fps, str(out)))
     _print_table(["sequence", "frames", "boxes", "tracker fps", "output"], summary)

@@ -3,7 +3,9 @@
 Similarities are (tracks N, detections M) arrays in [0, 1]. :func:`fuse` takes their weighted mean, with pairs
 outside the search area made infeasible (``-inf``); :func:`assign` runs the Hungarian algorithm
 (``scipy.optimize.linear_sum_assignment``, maximising total similarity over feasible pairs) and rejects pairs
-below the match threshold. Results are returned as matches plus the unmatched on both sides.
+below the threshold given (the tracker's ``association_rule`` says which: the paper's rule assigns every feasible
+pair and lets the threshold decide only the model update, docs/fidelity.md). Results are returned as matches
+plus the unmatched on both sides.
 """
 from __future__ import annotations
 

@@ -44,7 +44,7 @@ class EgoPose:
 
 
 def _blend(p0: EgoPose, p1: EgoPose, t: float) -> EgoPose:
-    """Linear blend (eq. 1) of two poses at ``t``; s may leave [0, 1] (extrapolation). Yaw on the short arc."""
+    """Linear blend of two poses at ``t``; s may leave [0, 1] (extrapolation). Yaw on the short arc."""
     s = (t - p0.t) / (p1.t - p0.t)
     dyaw = wrap_angle(p1.yaw - p0.yaw)
     return EgoPose(t, p0.x + s * (p1.x - p0.x), p0.y + s * (p1.y - p0.y), wrap_angle(p0.yaw + s * dyaw))
@@ -76,7 +76,8 @@ def _interp_sorted(times: Sequence[float], poses: Sequence[EgoPose], lo: int, hi
 
 def interpolate_pose(samples: Sequence[EgoPose] | np.ndarray, t: float, max_extrapolation: float = 0.0,
                      extrapolate: Literal["linear", "hold"] = "linear") -> EgoPose:
-    """Ego pose at stamp ``t`` (s) by linear interpolation between the two bracketing samples (eq. 1).
+    """Ego pose at stamp ``t`` (s) by linear interpolation between the two bracketing samples (the paper's eq. 1
+    interpolates the target, not the ego pose: :func:`crossing_fraction`).
 
     ``samples``: EgoPose sequence or an (N, 4) array of rows (t, x, y, yaw), stamps strictly increasing.
     Yaw follows the shortest arc and the result is wrapped to (-pi, pi]; an exact stamp hit returns that
@@ -311,27 +312,37 @@ def within_safe_distance(distances: np.ndarray, safe_distance: float) -> np.ndar
 
 def interpolate_crossing(t0: float, p0: Sequence[float], t1: float, p1: Sequence[float],
                          ego0: EgoPose, ego1: EgoPose, safe_distance: float) -> float:
-    """Stamp (s) in [t0, t1] at which an object's distance from base_link crosses ``safe_distance`` (m).
-
-    p0, p1: object odom positions (m) at t0, t1; ego0, ego1: vehicle poses at t0, t1. The object's
-    position relative to the vehicle is interpolated linearly and |r(t)| = safe_distance solved exactly
-    (for purely radial motion this equals interpolating the distance). The two distances must lie on
-    opposite sides of (or on) the circle, else CalibrationError.
-    """
+    """Stamp (s) in [t0, t1] at which an object's distance from base_link crosses ``safe_distance`` (m):
+    ``t0 + crossing_fraction(...) * (t1 - t0)``. CalibrationError unless t1 > t0 (and as
+    :func:`crossing_fraction`)."""
     if not t1 > t0:
         raise CalibrationError(f"interpolate_crossing: t1={t1!r} must be after t0={t0!r}")
+    return float(t0 + crossing_fraction(p0, p1, ego0, ego1, safe_distance) * (t1 - t0))
+
+
+def crossing_fraction(p0: Sequence[float], p1: Sequence[float], ego0: EgoPose, ego1: EgoPose,
+                      safe_distance: float) -> float:
+    """Eq. 1: the fraction s in [0, 1] of the way from (p0, ego0) to (p1, ego1) at which the object's distance
+    from base_link crosses ``safe_distance`` (m).
+
+    p0, p1: object odom positions (m) at the two stamps; ego0, ego1: vehicle poses there. The object's
+    position relative to the vehicle is interpolated linearly and |r(s)| = safe_distance solved exactly (for
+    purely radial motion this equals interpolating the distance); the crossing point is then p0 + s (p1 - p0),
+    the paper's linear interpolation of the target's coordinates. The two distances must lie on opposite sides
+    of (or on) the circle, else CalibrationError.
+    """
     r0 = np.asarray(p0, dtype=np.float64)[:2] - (ego0.x, ego0.y)
     r1 = np.asarray(p1, dtype=np.float64)[:2] - (ego1.x, ego1.y)
     f0, f1 = float(r0 @ r0) - safe_distance ** 2, float(r1 @ r1) - safe_distance ** 2
     if f0 == 0.0:
-        return float(t0)
+        return 0.0
     if f1 == 0.0:
-        return float(t1)
+        return 1.0
     if (f0 < 0) == (f1 < 0):
-        raise CalibrationError(f"interpolate_crossing: distances {math.sqrt(f0 + safe_distance ** 2):.3f} m and "
+        raise CalibrationError(f"safe-distance crossing: distances {math.sqrt(f0 + safe_distance ** 2):.3f} m and "
                                f"{math.sqrt(f1 + safe_distance ** 2):.3f} m do not bracket {safe_distance} m")
     dr = r1 - r0  # |r0 + s dr|^2 = R^2  ->  A s^2 + B s + f0 = 0, exactly one root in (0, 1)
     a_, b_ = float(dr @ dr), 2.0 * float(r0 @ dr)
     disc = math.sqrt(max(b_ * b_ - 4.0 * a_ * f0, 0.0))
     s = (-b_ + disc) / (2 * a_) if f0 < 0 else (-b_ - disc) / (2 * a_)  # leaving: larger root; entering: smaller
-    return float(t0 + min(max(s, 0.0), 1.0) * (t1 - t0))
+    return min(max(s, 0.0), 1.0)

@@ -10,9 +10,10 @@ ROS node can declare each field once as a parameter with a description and a ran
   offline work and for users who accept the delay.
 * ``vehicle`` — a camera on a moving car with several classes: tuned on the synthetic driving scene and the
   shared KITTI sequences (ego motion, safe distance 80 m, class size priors, per-class confirmation).
-* ``paper``   — the paper's pipeline as closely as it can be read: one association pass over the fused spatial
-  (ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, a fixed
-  confidence threshold, no IoU term, no second pass, no adaptive score threshold.
+* ``paper``   — the paper's steps taken literally (docs/fidelity.md): one association pass over the fused spatial
+  (fully ILDA-weighted colour histogram) and temporal (HOF) similarities inside the Kalman search circle, the
+  threshold deciding which matches update the feature models (``association_rule: paper``), a fixed confidence
+  threshold, none of the additions (no IoU term, second pass, adaptive thresholds, ego-motion compensation).
 """
 from __future__ import annotations
 
@@ -86,6 +87,7 @@ class TrackerConfig:
     weight_temporal: float = 0.1
     weight_motion: float = 0.65
     match_threshold: float = 0.3
+    association_rule: str = "gate"
     second_pass: bool = True
     second_pass_iou: float = 0.4
     min_hits: int = 4
@@ -189,7 +191,14 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "weight_spatial": FieldSpec("Fusion weight of the spatial similarity.", 0.0, 1e3),
     "weight_temporal": FieldSpec("Fusion weight of the temporal similarity.", 0.0, 1e3),
     "weight_motion": FieldSpec("Fusion weight of the motion (IoU) similarity.", 0.0, 1e3),
-    "match_threshold": FieldSpec("Assigned pairs whose fused similarity is below this are rejected.", 0.0, 1.0),
+    "match_threshold": FieldSpec("The threshold on an assigned pair's fused similarity; what it does is set by "
+                                 "association_rule.", 0.0, 1.0),
+    "association_rule": FieldSpec(
+        "What match_threshold means. 'gate': pairs below it are rejected (a track and a detection so unlike "
+        "are not the same object) and every match updates the track's feature models. 'paper', the paper's "
+        "literal rule: every pair the Hungarian algorithm assigns inside the search circle is the track's "
+        "result, and only pairs at or above the threshold update its feature models (spatial, temporal, "
+        "ILDA)."),
     "second_pass": FieldSpec("Second association pass: low-score detections to unmatched tracks by IoU."),
     "second_pass_iou": FieldSpec("Minimum IoU for a second-pass match.", 0.0, 1.0),
     "min_hits": FieldSpec("Associations needed before a track is confirmed and reported.", 1, 1000),
@@ -218,6 +227,9 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "separately: a detection never extends a track of another class."),
 }
 
+
+ASSOCIATION_RULES = ("gate", "paper")
+"""The readings of match_threshold (see its FieldSpec)."""
 
 CLASS_WIDE = frozenset({"class_overrides", "output_lag", "spatial", "temporal"})
 """Fields a class cannot override: one output lag per stream, and whether images are read at all."""
@@ -281,6 +293,8 @@ def validate(cfg: TrackerConfig) -> None:
             raise ConfigError(f"{f.name}: must be finite, got {value!r}")
         if spec.low is not None and value < spec.low or spec.high is not None and value > spec.high:
             raise ConfigError(f"{f.name}: {value!r} is outside [{spec.low}, {spec.high}]")
+    if cfg.association_rule not in ASSOCIATION_RULES:
+        raise ConfigError(f"association_rule: {cfg.association_rule!r} is not one of {', '.join(ASSOCIATION_RULES)}")
     if cfg.low_score_quantile > cfg.high_score_quantile:
         raise ConfigError("low_score_quantile must not exceed high_score_quantile")
     if cfg.search_radius_max < cfg.search_radius_base:
@@ -350,11 +364,17 @@ PRESETS: dict[str, dict[str, Any]] = {
         "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2}},
     },
     "paper": {
-        # one fixed confidence threshold, NMS, Kalman search circle, fused spatial + temporal similarity,
-        # one Hungarian pass with a threshold; none of the additions of the default preset
+        # the paper's steps as it states them (docs/fidelity.md): one fixed confidence threshold, NMS, the
+        # Kalman search circle, one colour histogram per box weighted fully by ILDA, HOF, the fused spatial and
+        # temporal similarity, one Hungarian pass whose threshold decides whether the models are updated.
+        # None of the additions: no motion (IoU) term, second pass, adaptive thresholds, colour rescaling,
+        # stripes, early confirmation, report gating or ego-motion compensation. What the paper leaves open
+        # (histogram bins, Kalman noise, threshold, track birth and death) keeps the values below.
         "min_confidence": 20.0,
         "adaptive_confidence": False,
         "nms_iou": 0.35,
+        "ego_motion_compensation": False,
+        "ego_motion_translation": False,
         "std_position": 0.02,
         "std_velocity": 0.004,
         "std_measurement": 0.15,
@@ -364,13 +384,15 @@ PRESETS: dict[str, dict[str, Any]] = {
         "spatial": True,
         "temporal": True,
         "motion": False,
+        "hist_stripes": 1,
+        "ilda_blend": 1.0,
         "weight_spatial": 0.5,
         "weight_temporal": 0.5,
         "weight_motion": 0.0,
         "spatial_floor": 0.0,
         "second_pass": False,
-        "ego_motion_translation": False,  # (ego_motion_compensation is still on: issue 16 takes it out)
         "match_threshold": 0.8,
+        "association_rule": "paper",
         "min_hits": 3,
         "max_age": 10,
         "max_age_tentative": 1,

@@ -19,6 +19,9 @@ tracker multiplies them into the histograms before the cosine (paper: "the proje
 with the colour histogram of the area"). ``beta`` mixes them with 1: w' = (1 - beta) + beta * w, so beta = 0
 disables the weighting and beta = 1 uses it fully; mixing keeps the mean at 1.
 
+Readings of the paper (docs/fidelity.md): the LDA classes are the tracks, and "weighted with the projection
+vector" is this diagonal form, not a comparison in the projected subspace (MOTA 18.2 against 21.9 there).
+
 The defaults (beta 0.5, regularization 0.01-0.1, n_components >= 8) were chosen on MOT15 by how well the
 weighted cosine separates same- from different-id pairs; the figures, and the costs of update, solve and
 feature_weights, are in docs/performance.md. The matrices are tiny, so BLAS threads only add latency: the entry

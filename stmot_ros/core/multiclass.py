@@ -96,7 +96,8 @@ class MultiClassTracker:
                                                         else dets))
             self.last_snapshots += [dataclasses.replace(s, track_id=self._id(label, s.track_id), label=label)
                                     for s in tracker.last_snapshots]
-            self.exits += [dataclasses.replace(e, track_id=self._id(label, e.track_id)) for e in tracker.exits]
+            self.exits += [dataclasses.replace(e, track_id=self._id(label, e.track_id), label=label)
+                           for e in tracker.exits]
             outputs += [dataclasses.replace(o, track_id=self._id(label, o.track_id), label=label) for o in reported]
             self._forget_removed(label, tracker)
         return outputs

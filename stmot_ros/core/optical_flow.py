@@ -18,6 +18,10 @@ Units and conventions:
   magnitude is split by linear interpolation between the two nearest bin centres (circularly), which avoids
   the quantisation jumps of hard assignment: right -> bin 0, down -> bin bins/4 (bins divisible by 4).
 * Boxes are float64 (N, 4) tlwh in full-resolution pixels; they are mapped to the grid and clipped to it.
+
+Readings of the paper (docs/fidelity.md): Horn-Schunck runs ``iterations`` per frame warm-started from the
+previous frame's flow; eq. 6's Bhattacharyya distance is the Hellinger form sqrt(1 - sum sqrt(p q)), and its
+Gaussian has no 1 / (sqrt(2 pi) sigma) prefactor.
 """
 from __future__ import annotations
 

@@ -3,7 +3,8 @@
 The circle is centred on the track's Kalman-predicted box centre; its radius grows with N, the number of frames
 the track has gone unassociated: ``radius = min(base + growth * N, cap)``. The paper gives the radius in pixels
 without values; here base, growth and cap are in units of the predicted box height, so the same setting serves
-a 60-pixel pedestrian far away and a 600-pixel one close by (pixels = units * height).
+a 60-pixel pedestrian far away and a 600-pixel one close by (pixels = units * height). The cap is a reading:
+the paper's radius grows with N without bound (docs/fidelity.md).
 """
 from __future__ import annotations
 

@@ -85,12 +85,20 @@ class TrackOutput:
 
 @dataclass(frozen=True)
 class TrackExit:
-    """A track ended because its object left the safe-distance circle: ``time`` is the interpolated crossing
-    stamp (s), ``world_xy`` (2,) m the first position outside."""
+    """A track ended because its object left the safe-distance circle (eq. 1). Between the track's last position
+    inside the circle and the first detected outside, the target's odom coordinates and its image box are
+    interpolated linearly to where its distance crosses ``safe_distance``: ``time`` that stamp (s),
+    ``world_xy`` (2,) m the crossing point (odom frame), ``box`` (4,) tlwh pixels the box there,
+    ``outside_xy`` (2,) m the first position outside; ``score`` the track's last detection score; ``label`` its
+    class id, or None."""
 
     track_id: int
     time: float
     world_xy: np.ndarray
+    box: np.ndarray
+    outside_xy: np.ndarray
+    score: float
+    label: str | None = None
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ import numpy as np
 from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms, cosine_similarity
 from stmot_ros.core.association import Assignment, assign, fuse
-from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, interpolate_crossing,
+from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, crossing_fraction,
                                         within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
@@ -142,9 +142,9 @@ class Tracker:
             cand = self._features(dets, high, world, frame.image, flow)
             cand.foot_xy = foot
         with self._timed("assignment"):
-            first, second = self._associate(cand, pred)
+            first, second, learn = self._associate(cand, pred)
         with self._timed("update"):
-            self._update(pred, cand, first, second)
+            self._update(pred, cand, first, second, learn)
             self._leave(pred, first, second)
             self._spawn(cand, first)
             self._retire()
@@ -249,23 +249,30 @@ class Tracker:
 
     # ------------------------------------------------------------------ 4 + 7. gate, score, assign
     def _associate(self, cand: _Candidates,
-                   pred: _Predicted) -> tuple[Assignment, tuple[Assignment, np.ndarray] | None]:
-        """First pass: fused similarity, all tracks vs high detections. Second: confirmed leftovers vs low, IoU."""
+                   pred: _Predicted) -> tuple[Assignment, tuple[Assignment, np.ndarray] | None, np.ndarray]:
+        """First pass: fused similarity, all tracks vs high detections. Second: confirmed leftovers vs low, IoU.
+        Also which first-pass matches update their track's feature models (``association_rule``: with 'gate'
+        every match, below-threshold pairs being rejected; with 'paper' every feasible pair matches and only
+        those at or above the threshold update)."""
         cfg = self.config
         high_idx = np.flatnonzero(cand.high)
-        first = assign(self._similarity(cand, high_idx, pred), cfg.match_threshold)
+        similarity = self._similarity(cand, high_idx, pred)
+        paper = cfg.association_rule == "paper"
+        first = assign(similarity, 0.0 if paper else cfg.match_threshold)  # feasible similarities are >= 0
+        learn = similarity[first.matches[:, 0], first.matches[:, 1]] >= cfg.match_threshold if paper else \
+            np.ones(len(first.matches), dtype=bool)
         if not cfg.second_pass:
-            return first, None
+            return first, None, learn
         low_idx = np.flatnonzero(~cand.high)
         rest = [i for i in first.unmatched_tracks if self.tracks[i].is_confirmed]
         if not len(low_idx) or not rest:
-            return first, None
+            return first, None, learn
         rest_idx = np.asarray(rest, dtype=np.int64)
         iou = iou_matrix(pred.boxes[rest_idx], cand.dets.boxes[low_idx])
         sub = assign(np.where(iou >= cfg.second_pass_iou, iou, -np.inf), cfg.second_pass_iou)
         matches = np.stack([rest_idx[sub.matches[:, 0]], sub.matches[:, 1]], axis=1) if len(sub.matches) \
             else sub.matches
-        return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx)
+        return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx), learn
 
     def _similarity(self, cand: _Candidates, det_idx: np.ndarray, pred: _Predicted) -> np.ndarray:
         """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4)."""
@@ -299,8 +306,9 @@ class Tracker:
 
     # ------------------------------------------------------------------ update, spawn, retire
     def _update(self, pred: _Predicted, cand: _Candidates, first: Assignment,
-                second: tuple[Assignment, np.ndarray] | None) -> None:
-        """Kalman-correct every matched track in one batch; first-pass matches also update features/ILDA."""
+                second: tuple[Assignment, np.ndarray] | None, learn: np.ndarray) -> None:
+        """Kalman-correct every matched track in one batch; the first-pass matches flagged in ``learn`` also
+        update features/ILDA."""
         high_idx = np.flatnonzero(cand.high)
         ti, di = first.matches[:, 0], high_idx[first.matches[:, 1]]
         n_first = len(ti)
@@ -324,9 +332,9 @@ class Tracker:
                 t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
-            if k < n_first:
+            if k < n_first and learn[k]:
                 self._add_features(t, cand, d)
-        if n_first and cand.spatial is not None:
+        if learn.any() and cand.spatial is not None:
             self._ilda.solve()
 
     def _confirmable(self, t: Track) -> bool:
@@ -375,9 +383,9 @@ class Tracker:
 
         A confirmed track left unmatched by both passes is matched by IoU (>= ``second_pass_iou``) to the
         detections the safe-distance circle eliminated this frame, among those within ``exit_gate`` metres
-        of its last world position (a far object overlapping in the image is not the same object); a matched track ends now, and its crossing
-        time is interpolated between its last position inside and the position outside (recorded in
-        :attr:`exits`).
+        of its last world position (a far object overlapping in the image is not the same object). A matched
+        track ends now; its crossing of the circle (time, odom point and box) is interpolated between its last
+        position inside and the detection outside (eq. 1, recorded in :attr:`exits`).
         """
         boxes, world = self._outside
         if not len(boxes) or self._pose is None:
@@ -398,11 +406,13 @@ class Tracker:
             t = self.tracks[idx[ti]]
             assert t.world_pose is not None and t.world_xy is not None
             try:
-                when = interpolate_crossing(t.world_pose.t, t.world_xy, self._pose.t, world[di], t.world_pose,
-                                            self._pose, self.config.safe_distance)
+                s = crossing_fraction(t.world_xy, world[di], t.world_pose, self._pose, self.config.safe_distance) \
+                    if self._pose.t > t.world_pose.t else 1.0
             except CalibrationError:  # no crossing between the two (e.g. the vehicle turned away): now
-                when = self._pose.t
-            self.exits.append(TrackExit(t.track_id, when, world[di]))
+                s = 1.0
+            self.exits.append(TrackExit(t.track_id, t.world_pose.t + s * (self._pose.t - t.world_pose.t),
+                                        t.world_xy + s * (world[di] - t.world_xy),
+                                        t.last_box + s * (boxes[di] - t.last_box), world[di], t.score))
             t.state = TrackState.DELETED
 
     def _retire(self) -> None:

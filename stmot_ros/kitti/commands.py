@@ -8,16 +8,19 @@ from pathlib import Path
 from typing import Any
 
 from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.track import TrackExit
 
 __all__ = ["track_kitti", "eval_kitti"]
 
 
 def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
                 print_table: Callable[[Sequence[str], list[tuple[Any, ...]]], None]) -> int:
-    """Track the sequences of ``root`` (``--sequences``, default all) and write ``OUT/<seq>.txt`` KITTI results."""
+    """Track the sequences of ``root`` (``--sequences``, default all) and write ``OUT/<seq>.txt`` KITTI results
+    (and with ``--exits`` ``OUT/<seq>.exits.csv``, :mod:`stmot_ros.exits`)."""
     from tqdm import tqdm
 
     from stmot_ros.bags.completeness import remove_sidecar
+    from stmot_ros.exits import exits_path, write_exits
     from stmot_ros.kitti.dataset import find_kitti_sequences
     from stmot_ros.kitti.results import write_kitti_results
     from stmot_ros.kitti.tracking import track_kitti_sequence
@@ -27,9 +30,13 @@ def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
     summary = []
     for seq in seqs:
         path = results_path(args.output, seq.name)
+        exits_file = exits_path(args.output, seq.name) if args.exits else None
+        exits: list[tuple[int, TrackExit]] = []
         with tqdm(total=seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
-            tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _k: bar.update())
+            tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _k: bar.update(), exits=exits)
         write_kitti_results(path, tracks)
+        if exits_file is not None:
+            write_exits(exits_file, exits)
         remove_sidecar(path)  # whole results: an incomplete marker of earlier ones does not apply
         summary.append((seq.name, seq.num_frames, len(tracks.frames), str(path)))
     print_table(["sequence", "frames", "boxes", "output"], summary)

@@ -21,7 +21,7 @@ from stmot_ros.core.calibration import CameraModel, EgoPose
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.multiclass import MultiClassTracker
-from stmot_ros.core.track import TrackOutput
+from stmot_ros.core.track import TrackExit, TrackOutput
 from stmot_ros.core.tracker import FrameInput
 from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiSequence
 from stmot_ros.kitti.errors import KittiError
@@ -44,9 +44,10 @@ def kitti_ego_poses(seq: KittiSequence, camera_height: float = CAMERA_HEIGHT) ->
 
 
 def track_kitti_sequence(seq: KittiSequence, cfg: TrackerConfig, *, classes: tuple[str, ...] = KITTI_CLASSES,
-                         calibrate: bool = True,
-                         on_frame: Callable[[int], None] | None = None) -> KittiTracks:
-    """Track every class of ``classes`` over ``seq``; ``on_frame(kitti_frame)`` after each frame.
+                         calibrate: bool = True, on_frame: Callable[[int], None] | None = None,
+                         exits: list[tuple[int, TrackExit]] | None = None) -> KittiTracks:
+    """Track every class of ``classes`` over ``seq``; ``on_frame(kitti_frame)`` after each frame; ``exits``, when
+    given, gets the (KITTI frame, exit) of each track that left the safe-distance circle.
     KittiError when the sequence has no detections or a class is unknown."""
     if seq.detections is None:
         raise KittiError(f"sequence {seq.name} of {seq.root}: no detections (no det/ folder) to track")
@@ -68,6 +69,8 @@ def track_kitti_sequence(seq: KittiSequence, cfg: TrackerConfig, *, classes: tup
         pose = poses[k] if poses is not None else None
         tracker.step(FrameInput(seq.detections[k].labelled(classes), None, camera if pose else None, pose))
         add(lagged.push(seq.tracker_frame(k), tracker.last_snapshots))
+        if exits is not None:
+            exits += [(k, e) for e in tracker.exits]
         if on_frame is not None:
             on_frame(k)
     add(lagged.flush())

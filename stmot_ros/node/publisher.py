@@ -11,6 +11,9 @@
   marker for each track published before that is no longer alive;
 * ``tracks/image`` (with ``publish_debug_image``): the image with the tracks drawn (:func:`stmot_ros.draw.draw_tracks`),
   CDR bytes of a bgr8 ``sensor_msgs/Image``;
+* ``tracks/exits``, one message per track that left the safe-distance circle (:meth:`TrackPublisher.publish_exits`):
+  a Detection2DArray of one detection, stamped with the interpolated crossing time, holding the box there, the
+  track's id, class and last score, and the crossing point (odometry frame) in ``results[0].pose``;
 
 and hands each to its sink (the node's publishers' ``publish``). It also records each frame's latency: the
 node clock (``now_ns``) minus the frame's stamp.
@@ -25,6 +28,7 @@ from msg_adapters.cdr import Detection2DArrayEncoder, bgr8_image_cdr
 from msg_adapters.common import NS_PER_S
 from msg_adapters.factory import MessageFactory
 from msg_adapters.markers import track_markers
+from stmot_ros.core.track import TrackExit
 from stmot_ros.draw import draw_tracks
 from stmot_ros.node.params import NodeSettings
 from stmot_ros.node.stats import NodeStats
@@ -39,12 +43,12 @@ class TrackPublisher:
 
     def __init__(self, settings: NodeSettings, factory: MessageFactory, stats: NodeStats, now_ns: Callable[[], int],
                  odom_frame: Callable[[], str], tracks: Callable[[bytes], None], markers: Callable[[Any], None],
-                 image: Callable[[bytes], None]) -> None:
+                 image: Callable[[bytes], None], exits: Callable[[bytes], None] | None = None) -> None:
         """``factory`` builds the MarkerArray; ``now_ns()``: the node clock (ns); ``odom_frame()``: the frame the
-        markers are in; ``tracks``, ``markers``, ``image``: the sinks of the three messages."""
+        markers are in; ``tracks``, ``markers``, ``image``, ``exits``: the sinks of the four messages."""
         self.settings = settings
         self._factory, self._stats, self._now_ns, self._odom_frame = factory, stats, now_ns, odom_frame
-        self._tracks, self._markers, self._image = tracks, markers, image
+        self._tracks, self._markers, self._image, self._exits = tracks, markers, image, exits
         self._encoders: dict[tuple[str, str], Detection2DArrayEncoder] = {}
         self._published_ids: set[int] = set()  # tracks with a marker out, to be deleted when they end
 
@@ -73,6 +77,15 @@ class TrackPublisher:
         if s.publish_debug_image and image is not None:
             drawn = draw_tracks(image, [(o.track_id, o.box) for o in outputs])
             self._image(b"".join(bgr8_image_cdr(stamp_ns, frame_id, drawn)))
+
+    def publish_exits(self, frame: FrameMeta, exits: Sequence[TrackExit]) -> None:
+        """One ``tracks/exits`` message per exit (see the module docstring), in the frame's camera frame."""
+        if self._exits is None:
+            return
+        enc = self.encoder(frame.frame_id)
+        for e in exits:
+            self._exits(enc.encode(round(e.time * NS_PER_S), np.reshape(e.box, (1, 4)), [e.score], [e.track_id],
+                                   positions=[e.world_xy], class_ids=[e.label or self.settings.class_id]))
 
     def encoder(self, frame_id: str) -> Detection2DArrayEncoder:
         """The tracks encoder of ``frame_id`` and the current ``class_id`` (AdapterError for a string with NUL,

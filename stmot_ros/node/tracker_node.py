@@ -8,7 +8,8 @@ which is kept; ``raw`` or ``compressed`` subscribe to that one only; with no ima
 :func:`~stmot_ros.node.params.uses_images`) neither, and each detection array is a frame of its own. ``detections``
 (vision_msgs/Detection2DArray); ``camera/camera_info`` (sensor_msgs/CameraInfo); ``odom`` (nav_msgs/Odometry);
 ``/tf_static`` (with ``camera_from_tf``). Publishes: ``tracks`` (vision_msgs/Detection2DArray), ``tracks/markers``
-(visualization_msgs/MarkerArray), ``tracks/image`` (sensor_msgs/Image, with ``publish_debug_image``) and
+(visualization_msgs/MarkerArray), ``tracks/image`` (sensor_msgs/Image, with ``publish_debug_image``),
+``tracks/exits`` (vision_msgs/Detection2DArray, one per track that left the safe-distance circle) and
 ``/diagnostics`` every ``diagnostics_period``.
 
 The parts, each without DDS:
@@ -86,6 +87,7 @@ class StmotNode(Node):
         self._pub_tracks = self._advertise(Detection2DArray, "tracks", out_qos)
         self._pub_markers = self._advertise(MarkerArray, "tracks/markers", out_qos)
         self._pub_image = self._advertise(Image, "tracks/image", qos_profile_sensor_data)
+        self._pub_exits = self._advertise(Detection2DArray, "tracks/exits", out_qos)
         self._pub_diag = self._advertise(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
 
         self.stats = NodeStats()
@@ -97,9 +99,10 @@ class StmotNode(Node):
         self._calibration = CalibrationState(s, self.stats, warn, log.info)
         self._publisher = TrackPublisher(s, self._factory, self.stats, lambda: self.get_clock().now().nanoseconds,
                                          lambda: self._calibration.odom_frame, self._pub_tracks.publish,
-                                         self._pub_markers.publish, self._pub_image.publish)
+                                         self._pub_markers.publish, self._pub_image.publish, self._pub_exits.publish)
         self._pipeline = TrackingPipeline(config, self._inputs, self._calibration, self.stats,
-                                          self._publisher.publish, lambda: self.settings.publish_debug_image)
+                                          self._publisher.publish, lambda: self.settings.publish_debug_image,
+                                          publish_exits=self._publisher.publish_exits)
         self._assembler: FrameAssembler[DecodedImage, ParsedDetections] = FrameAssembler(
             s, self._calibration, self.stats, self._process, self._restart, images=self.use_images)
 

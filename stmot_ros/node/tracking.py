@@ -7,7 +7,8 @@ assembler hands over, with the camera model and ego pose of its stamp, and passe
 0, that many frames later otherwise, with the frame's own stamp). When no frame comes for ``flush_timeout`` s
 the frames held back go out; a stream that then resumes counts an early flush (those frames had less
 look-ahead). A frame without an image (the node runs without images) is tracked without the image features, in
-the frame of its detection array's header.
+the frame of its detection array's header. The tracks that left the safe-distance circle in a frame go to
+``publish_exits`` at once (the track has ended: the output lag has nothing to amend).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections
 from stmot_ros.core.fixed_lag import FixedLagOutput
 from stmot_ros.core.multiclass import MultiClassTracker
+from stmot_ros.core.track import TrackExit
 from stmot_ros.core.tracker import FrameInput
 from stmot_ros.node.inputs import DecodedImage, ParsedDetections
 from stmot_ros.node.stats import NodeStats
@@ -47,6 +49,7 @@ class CalibrationInputs(Protocol):
 
 
 Publish = Callable[[FrameMeta, Sequence[Any], Callable[[], set[int]]], None]
+PublishExits = Callable[[FrameMeta, Sequence[TrackExit]], None]
 
 
 class TrackingPipeline:
@@ -57,13 +60,14 @@ class TrackingPipeline:
 
     def __init__(self, config: TrackerConfig, detections: DetectionInputs, calibration: CalibrationInputs,
                  stats: NodeStats, publish: Publish, keep_image: Callable[[], bool],
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, publish_exits: PublishExits | None = None) -> None:
         """``keep_image()``: whether a frame's image goes on with its tracks (for the debug image); ``clock``:
-        monotonic s, for the flush timeout."""
+        monotonic s, for the flush timeout; ``publish_exits(frame, exits)``: a frame's safe-distance exits."""
         self.tracker = MultiClassTracker(config)
         self._lagged: FixedLagOutput[FrameMeta] = FixedLagOutput.for_config(config)
         self._detections, self._calibration, self._stats = detections, calibration, stats
         self._publish, self._keep_image, self._clock = publish, keep_image, clock
+        self._publish_exits = publish_exits
         self._last_frame = 0.0  # clock s
         self._flushed = False  # frames were flushed for a pause; counted as early if the stream resumes
 
@@ -94,6 +98,8 @@ class TrackingPipeline:
             self._flushed = False
         frame_id = parsed.rows.frame_id if image is None else image.frame_id
         frame = FrameMeta(stamp_ns, frame_id, pixels if self._keep_image() else None)
+        if self.tracker.exits and self._publish_exits is not None:
+            self._publish_exits(frame, self.tracker.exits)
         for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs, self.live_ids)
         self._last_frame = self._clock()

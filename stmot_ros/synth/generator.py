@@ -8,7 +8,7 @@ Frame k (1-based) is stamped ``start_ns + round((k - 1) * 1e9 / fps)``, as ``stm
 Log times: ``/tf_static`` first (at the first odometry stamp); ``/odom`` at its stamps (50 Hz, between
 frames); ``/camera/camera_info`` and the image at the frame stamp; ``/detections`` and ``/ground_truth``
 (header stamp = the frame stamp) ``det_latency`` later, as a detector delivers them, so that a node reading
-the bag in log-time order already holds the odometry sample after the image stamp and interpolates (eq. 1)
+the bag in log-time order already holds the odometry sample after the image stamp and interpolates
 rather than extrapolates. Nothing depends on the clock or the machine: the same options give the same bytes.
 
 ``scene.json`` (in the MOT folder): ``options``, ``camera`` (fx, fy, cx, cy, width, height, mount_height,

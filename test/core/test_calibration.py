@@ -12,6 +12,7 @@ from stmot_ros.core.calibration import (
     EgoPose,
     PoseBuffer,
     azimuth,
+    crossing_fraction,
     ground_distance,
     interpolate_crossing,
     interpolate_pose,
@@ -29,7 +30,7 @@ def ang_diff(a: float, b: float) -> float:
     return abs(wrap_angle(a - b))
 
 
-# ---------------------------------------------------------------- time calibration (eq. 1)
+# ---------------------------------------------------------------- time calibration (the ego pose)
 
 def test_error_type() -> None:
     assert issubclass(CalibrationError, StmotError)
@@ -305,6 +306,20 @@ def test_crossing_tangential_exact() -> None:
     ego = EgoPose(0.0, 0.0, 0.0, 0.0)
     t = interpolate_crossing(0.0, (8.0, 3.0), 2.0, (0.0, 3.0), ego, ego, 5.0)
     assert t == pytest.approx(1.0, abs=1e-12)
+
+
+def test_crossing_point_is_the_linear_interpolation_of_the_target_at_the_crossing() -> None:
+    """Eq. 1: vehicle at (0, 0) then (2, 0); the target from (10, 4) to (14, 8), i.e. relative to the vehicle
+    from (10, 4) (10.8 m) to (12, 8) (14.4 m): it crosses 13 m where |(10 + 2s, 4 + 4s)| = 13."""
+    e0, e1 = EgoPose(0.0, 0.0, 0.0, 0.0), EgoPose(1.0, 2.0, 0.0, 0.0)
+    s = crossing_fraction((10.0, 4.0), (14.0, 8.0), e0, e1, 13.0)
+    # (10 + 2s)^2 + (4 + 4s)^2 = 169  ->  20 s^2 + 72 s - 53 = 0  ->  s = (-72 + sqrt(72^2 + 80 * 53)) / 40
+    assert s == pytest.approx((-72.0 + math.sqrt(72.0 ** 2 + 80.0 * 53.0)) / 40.0, abs=1e-12)
+    point = np.array([10.0, 4.0]) + s * np.array([4.0, 4.0])
+    assert np.hypot(*(point - (2.0 * s, 0.0))) == pytest.approx(13.0, abs=1e-9)  # on the circle around the ego
+    assert crossing_fraction((13.0, 0.0), (20.0, 0.0), e0, e1, 13.0) == 0.0
+    with pytest.raises(CalibrationError, match="do not bracket"):
+        crossing_fraction((1.0, 0.0), (2.0, 0.0), e0, e1, 13.0)
 
 
 def test_crossing_errors_and_endpoints() -> None:

@@ -41,6 +41,25 @@ def test_int_accepted_for_float_and_bad_types_rejected() -> None:
 def test_presets_differ() -> None:
     assert preset("paper") != preset("default")
     assert preset("paper").motion is False
+
+
+def test_the_paper_preset_takes_the_papers_steps_literally() -> None:
+    """Full ILDA weighting, the paper's threshold rule, one histogram per box, and none of the additions."""
+    p = preset("paper")
+    assert (p.ilda_blend, p.association_rule, p.hist_stripes) == (1.0, "paper", 1)
+    assert (p.spatial, p.temporal) == (True, True)
+    additions = {"motion": False, "second_pass": False, "adaptive_confidence": False, "ego_motion_compensation": False,
+                 "size_priors": False, "spatial_floor": 0.0, "fast_confirm_quantile": 1.0,
+                 "report_score_quantile": 0.0, "report_max_misses": 0, "report_detection_box": False,
+                 "output_lag": 0, "class_overrides": ""}
+    assert {k: getattr(p, k) for k in additions} == additions
+    assert preset("default").association_rule == "gate"
+
+
+def test_association_rule_is_gate_or_paper() -> None:
+    assert from_mapping({"association_rule": "paper"}).association_rule == "paper"
+    with pytest.raises(ConfigError, match="association_rule: 'soft' is not one of gate, paper"):
+        from_mapping({"association_rule": "soft"})
     with pytest.raises(ConfigError, match="unknown preset"):
         preset("nope")
 

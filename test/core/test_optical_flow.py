@@ -267,3 +267,21 @@ def test_real_motion_between_consecutive_adl_frames(mot15: Path) -> None:
     mag = np.hypot(flow[..., 0], flow[..., 1])
     assert np.isfinite(flow).all()
     assert np.mean(mag > 0.1) > 0.01  # some part of the scene moves by > 0.1 grid px (1.2 full-res px)
+
+
+def test_twenty_iterations_from_zero_recover_about_half_of_a_small_shift() -> None:
+    """Why the tracker warm-starts Horn-Schunck (docs/fidelity.md): on a blurred random texture shifted 0.4 px,
+    20 iterations from zero flow recover about half of the shift; 20 more per frame from the last flow, as a
+    stream gives them, reach it."""
+    rng = np.random.default_rng(0)
+    base = cv2.GaussianBlur(rng.random((140, 180)).astype(np.float32), (0, 0), 3)
+    base = (base - base.min()) / (base.max() - base.min())
+    shifted = cv2.warpAffine(base, np.float32([[1, 0, 0.4], [0, 1, 0]]), (180, 140), flags=cv2.INTER_CUBIC,
+                             borderMode=cv2.BORDER_REFLECT)
+    a, b = base[10:130, 10:170].copy(), shifted[10:130, 10:170].copy()
+    flow = horn_schunck(a, b, 0.1, 20)
+    cold = float(np.median(flow[20:-20, 20:-20, 0]))
+    for _ in range(9):
+        flow = horn_schunck(a, b, 0.1, 20, init=flow)
+    warm = float(np.median(flow[20:-20, 20:-20, 0]))
+    assert 0.4 * 0.4 < cold < 0.4 * 0.65 and warm > 0.4 * 0.95, (cold, warm)

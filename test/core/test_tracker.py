@@ -199,3 +199,28 @@ def test_a_far_object_overlapping_in_the_image_does_not_end_a_track() -> None:
     assert iou >= cfg.second_pass_iou, iou  # the overlap alone would end the track
     tracker.step(FrameInput(Detections(far, np.array([1.0])), camera=cam, ego_pose=EgoPose(0.3, 0, 0, 0)))
     assert tracker.exits == [] and len(tracker.tracks) == 1
+
+
+@pytest.mark.parametrize("rule", ["gate", "paper"])
+def test_the_association_rule_decides_what_the_threshold_does(rule: str) -> None:
+    """One object whose colour changes from red to blue at frame 3, in place. 'gate': the unlike pair is rejected
+    and a new track starts. 'paper': the pair inside the search circle is still the track's result, and its
+    colour model is not updated by it (only pairs at or above the threshold update the models)."""
+    rng = np.random.default_rng(1)
+    background = rng.integers(90, 140, size=(H, W, 3)).astype(np.uint8)
+    red, blue = _textured((40, 40, 200), rng), _textured((200, 60, 30), rng)
+    cfg = preset("paper").replace(temporal=False, min_confidence=0.0, min_hits=1, association_rule=rule)
+    tracker = Tracker(cfg)
+    box = np.array([[100.0, 80.0, BOX_W, BOX_H]])
+    ids, models = [], []
+    for k in range(6):
+        img = background.copy()
+        img[80:80 + int(BOX_H), 100:100 + int(BOX_W)] = red if k < 3 else blue
+        outs = tracker.step(FrameInput(Detections(box, np.array([50.0])), img))
+        ids.append([o.track_id for o in outs])
+        models.append(tracker.tracks[0].spatial.mean.copy())
+    if rule == "gate":
+        assert ids[:3] == [[1], [1], [1]] and ids[3] == [2]
+    else:
+        assert ids == [[1]] * 6 and len(tracker.tracks) == 1
+        np.testing.assert_array_equal(models[5], models[2])  # the blue frames did not update the red model

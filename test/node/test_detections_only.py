@@ -53,7 +53,7 @@ def _ego(k: int) -> tuple[float, float, float]:
 
 def _offline(frames: list[tuple[int, np.ndarray, np.ndarray, list[str]]], odometry: list[Any]) -> list[list[Any]]:
     """What the offline tracker gives for the frames, with the node's camera model (mount from camera_height,
-    no /tf_static) and the ego poses interpolated from the same odometry (eq. 1, as the node's pose buffer)."""
+    no /tf_static) and the ego poses interpolated from the same odometry (as the node's pose buffer)."""
     from msg_adapters.common import header_ns
     from msg_adapters.geometry import odometry_pose
     from stmot_ros.core.calibration import CameraModel, EgoPose, PoseBuffer

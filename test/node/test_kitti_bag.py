@@ -11,7 +11,8 @@ of KITTI sequence 0000 (a copy of them in the scratch folder; the shared data is
 
 The node pairs each detection array with odometry and camera_info alone (the camera mount from /tf_static) and
 tracks each class apart; every track it publishes - frame, id, class and box - is one of ``stmot track``'s
-rows, and none is missing.
+rows, and none is missing. With a 30 m safe distance (so that a car of these 60 frames leaves the circle), each
+``tracks/exits`` message equals a row of ``stmot track --exits``.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ pytest.importorskip("vision_msgs.msg")
 
 FRAMES = 60
 SEQ = "0000"
+EXIT_DISTANCE = 30.0
 
 
 def stmot(*args: str, cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
@@ -57,7 +59,8 @@ def _first_frames(src: Path, dst: Path, n: int) -> Path:
 
 @pytest.fixture(scope="module")
 def kitti60(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Scratch folder with k60/ (the first 60 frames of 0000), bags/0000 and offline/0000.txt."""
+    """Scratch folder with k60/ (the first 60 frames of 0000), bags/0000, offline/0000.txt and, at a 30 m safe
+    distance, exits/0000.txt and exits/0000.exits.csv."""
     src = kitti_root()
     if src is None or not (src / "poses" / f"{SEQ}.txt").is_file():
         pytest.skip("KITTI data not found: set STMOT_KITTI or place it at ../shared/kitti")
@@ -65,6 +68,7 @@ def kitti60(tmp_path_factory: pytest.TempPathFactory) -> Path:
     _first_frames(src, root / "k60", FRAMES)
     stmot("convert", "k60", "-o", "bags", cwd=root)
     stmot("track", "k60", "-o", "offline", cwd=root)
+    stmot("track", "k60", "-o", "exits", "--exits", "--set", f"safe_distance={EXIT_DISTANCE}", cwd=root)
     return root
 
 
@@ -117,3 +121,36 @@ def test_the_node_without_images_equals_stmot_track_on_a_kitti_bag(kitti60: Path
     exported = np.loadtxt(work / "res" / f"{SEQ}.txt", delimiter=",", ndmin=2)
     assert len(exported) == len(want)
     np.testing.assert_allclose(exported[:, 2:6], [r[3:] for r in got], atol=1e-5)
+
+
+def test_the_node_publishes_each_exit_as_stmot_track_writes_it(kitti60: Path, tmp_path: Path) -> None:
+    import csv
+
+    from msg_adapters.vision import detection_array_rows
+    from stmot_ros.bags.reader import BagReader
+    work = tmp_path / "run"
+    work.mkdir()
+    with claim_domain() as claim:
+        with node_process(claim, ["-p", "use_images:=false", "-p", f"safe_distance:={EXIT_DISTANCE}"],
+                          work / "node.log", command=[sys.executable, "-m", "stmot_ros.cli", "node"]) as proc:
+            stmot("replay", str(kitti60 / "bags" / SEQ), "--lockstep", "--lockstep-topic", "/detections",
+                  "--record", "rec", "--record-topics", "/tracks", "/tracks/exits", cwd=work, env=claim.env())
+        assert proc.returncode == 0, (work / "node.log").read_text()
+    with (kitti60 / "exits" / f"{SEQ}.exits.csv").open() as f:
+        want = list(csv.DictReader(f))
+    assert want, "no car of the first 60 frames leaves the 30 m circle"
+    got = []
+    with BagReader(work / "rec") as reader:
+        clock = reader.frame_clock()
+        for _, msg in reader.messages("/tracks/exits"):
+            rows = detection_array_rows(msg)
+            assert len(rows.ids) == 1  # one message per exit
+            where = msg.detections[0].results[0].pose.pose.position  # the crossing point, odometry frame
+            got.append((rows.stamp_ns, int(rows.ids[0]), rows.class_ids[0], *rows.boxes[0], where.x, where.y))
+    assert len(got) == len(want)
+    t0 = clock.start_ns  # KITTI frame 0 is the bag's frame 1, at t = 0 s on the sequence's clock
+    for g, w in zip(got, want):
+        assert (g[1], g[2]) == (int(w["id"]), w["class"])
+        assert abs((g[0] - t0) / 1e9 - float(w["time"])) < 1e-6
+        np.testing.assert_allclose(g[3:7], [float(w[k]) for k in ("left", "top", "width", "height")], atol=0.006)
+        np.testing.assert_allclose(g[7:], [float(w["x"]), float(w["y"])], atol=0.0006)

@@ -1,4 +1,4 @@
-"""Eq. 1: the 50 Hz /odom of the bag, interpolated with interpolate_pose at each image stamp, gives the true
+"""The ego pose: the 50 Hz /odom of the bag, interpolated with interpolate_pose at each image stamp, gives the true
 ego pose: exactly (up to the chord of the curve between two samples) with noise off, across the yaw wrap-around,
 and within the noise with it on."""
 from __future__ import annotations
@@ -37,7 +37,7 @@ def _errors(run: Run) -> np.ndarray:
 def test_exact_with_noise_off_and_across_the_wrap(clean_run: Run) -> None:
     err = _errors(clean_run)
     pos = np.hypot(err[:, 1], err[:, 2])
-    print(f"\nclean odometry, eq. 1 at {len(err)} image stamps: max position error {pos.max() * 1e3:.3f} mm, "
+    print(f"\nclean odometry, interpolated at {len(err)} image stamps: max position error {pos.max() * 1e3:.3f} mm, "
           f"max yaw error {np.abs(err[:, 3]).max() * 1e6:.1f} urad")
     # linear interpolation over 20 ms of a curve: chord error v^2 k dt^2 / 8 < 0.3 mm
     assert pos.max() < 1e-3 and np.abs(err[:, 3]).max() < 2e-4
