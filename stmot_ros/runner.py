@@ -148,11 +148,11 @@ def save_run(run: TrackRun, out_dir: Path, exits: bool = False) -> Path:
     prepare_output(out_dir)
     path = results_path(out_dir, run.name)
     write_mot_results(path, run.rows)
+    from stmot_ros.bags.completeness import remove_sidecar  # here: stmot_ros.bags loads rosbags
+    remove_sidecar(path)  # these results are whole: an incomplete marker of earlier results does not apply
     if exits:
         from stmot_ros.exits import exits_path, write_exits
         write_exits(exits_path(out_dir, run.name), run.exits)
-    from stmot_ros.bags.completeness import remove_sidecar  # here: stmot_ros.bags loads rosbags
-    remove_sidecar(path)  # these results are whole: an incomplete marker of earlier results does not apply
     return path
 
 

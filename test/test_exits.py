@@ -50,6 +50,7 @@ def test_stmot_track_exits_on_kitti_are_the_trackers(tmp_path: Path, capsys: pyt
     track_kitti_sequence(find_kitti_sequences(root, ["0020"])[0], preset("default"), exits=exits)
     assert len(rows) == len(exits) > 0
     results = (tmp_path / "0020.txt").read_text().splitlines()
+    ever_reported = 0
     for row, (frame, e) in zip(rows, exits):
         assert (int(row["frame"]), int(row["id"]), row["class"]) == (frame, e.track_id, e.label)
         assert float(row["time"]) == pytest.approx(e.time, abs=1e-6)
@@ -58,6 +59,8 @@ def test_stmot_track_exits_on_kitti_are_the_trackers(tmp_path: Path, capsys: pyt
         # the track's id is that of its rows in the results (if it was reported), which end before the exit frame
         reported = [int(r.split()[0]) for r in results if int(r.split()[1]) == e.track_id]
         assert max(reported, default=-1) < frame
+        ever_reported += bool(reported)
+    assert ever_reported, "no exit id is one of the results' ids"
 
 
 def test_stmot_track_exits_without_calibration_warns_and_writes_the_header(
@@ -65,3 +68,14 @@ def test_stmot_track_exits_without_calibration_warns_and_writes_the_header(
     assert main(["track", str(mot15 / "TUD-Campus"), "-o", str(tmp_path), "--exits", "-q"]) == 0
     assert (tmp_path / "TUD-Campus.exits.csv").read_text() == ",".join(COLUMNS) + "\n"
     assert "no calibration sidecar, so no world placement and no exits" in capsys.readouterr().err
+
+
+def test_stmot_track_exits_on_kitti_without_poses_warns_and_writes_the_header(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from test.kitti.conftest import write_tiny_kitti
+    root = write_tiny_kitti(tmp_path / "k")
+    import shutil
+    shutil.rmtree(root / "poses")
+    assert main(["track", str(root), "-o", str(tmp_path / "out"), "--exits", "-q"]) == 0
+    assert (tmp_path / "out" / "0001.exits.csv").read_text() == ",".join(COLUMNS) + "\n"
+    assert "sequence 0001: no poses/0001.txt, so no world placement and no exits" in capsys.readouterr().err

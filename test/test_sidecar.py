@@ -145,4 +145,4 @@ def test_a_receding_lead_car_ends_its_track_at_the_crossing(tmp_path: Path) -> N
                           float(np.abs(e.box - box_true).max()), e.box[3]))
     print("exits (time error s, point error m, box error px, box height px):", crossings)
     for dt_err, point_err, box_err, height in crossings:
-        assert abs(dt_err) <= 0.1 * dt and point_err <= 0.25 and box_err <= 0.05 * height
+        assert abs(dt_err) <= 1e-3 and point_err <= 0.02 and box_err <= 0.05  # measured: 0.08 ms, 1 mm, 0.003 px

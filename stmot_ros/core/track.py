@@ -52,6 +52,7 @@ class Track:
     temporal: FeatureModel | None = None
     world_xy: np.ndarray | None = None
     world_pose: EgoPose | None = None  # the ego pose at which world_xy was measured (crossing times)
+    world_box: np.ndarray | None = None  # the detection box at that pose (the crossing's box)
     foot_xy: np.ndarray | None = None  # its last box foot on the ground (eqs. 2-3): what ego motion projects
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
     score_sum: float = 0.0
@@ -90,7 +91,9 @@ class TrackExit:
     interpolated linearly to where its distance crosses ``safe_distance``: ``time`` that stamp (s),
     ``world_xy`` (2,) m the crossing point (odom frame), ``box`` (4,) tlwh pixels the box there,
     ``outside_xy`` (2,) m the first position outside; ``score`` the track's last detection score; ``label`` its
-    class id, or None."""
+    class id, or None; ``ended_after_s`` the seconds from the crossing to the frame that ended the track (exact,
+    where ``time`` is float seconds). When the two positions have one stamp, or do not bracket the circle (the
+    safe distance changed between them), the crossing is taken as the position outside, at the frame's stamp."""
 
     track_id: int
     time: float
@@ -99,6 +102,7 @@ class TrackExit:
     outside_xy: np.ndarray
     score: float
     label: str | None = None
+    ended_after_s: float = 0.0
 
 
 @dataclass(frozen=True)

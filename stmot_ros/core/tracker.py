@@ -328,7 +328,7 @@ class Tracker:
             t.score_sum += t.score
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
-                t.world_xy, t.world_pose = cand.world_xy[d], self._pose
+                t.world_xy, t.world_pose, t.world_box = cand.world_xy[d], self._pose, cand.dets.boxes[d]
                 t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
@@ -373,7 +373,7 @@ class Tracker:
             if self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if cand.world_xy is not None:
-                t.world_xy, t.world_pose = cand.world_xy[d], self._pose
+                t.world_xy, t.world_pose, t.world_box = cand.world_xy[d], self._pose, cand.dets.boxes[d]
                 t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
             self._add_features(t, cand, d)
             self.tracks.append(t)
@@ -405,14 +405,17 @@ class Tracker:
         for ti, di in res.matches.tolist():
             t = self.tracks[idx[ti]]
             assert t.world_pose is not None and t.world_xy is not None
+            inside_box = t.world_box if t.world_box is not None else t.last_box
             try:
                 s = crossing_fraction(t.world_xy, world[di], t.world_pose, self._pose, self.config.safe_distance) \
                     if self._pose.t > t.world_pose.t else 1.0
-            except CalibrationError:  # no crossing between the two (e.g. the vehicle turned away): now
+            except CalibrationError:  # not bracketed: the safe distance changed since the position inside
                 s = 1.0
-            self.exits.append(TrackExit(t.track_id, t.world_pose.t + s * (self._pose.t - t.world_pose.t),
+            span = self._pose.t - t.world_pose.t
+            self.exits.append(TrackExit(t.track_id, t.world_pose.t + s * span,
                                         t.world_xy + s * (world[di] - t.world_xy),
-                                        t.last_box + s * (boxes[di] - t.last_box), world[di], t.score))
+                                        inside_box + s * (boxes[di] - inside_box), world[di], t.score,
+                                        ended_after_s=(1.0 - s) * span))
             t.state = TrackState.DELETED
 
     def _retire(self) -> None:

@@ -3,6 +3,7 @@ MOTChallenge; :mod:`stmot_ros.commands.tracking` chooses them when the path is a
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,9 +36,12 @@ def track_kitti(root: Path, args: argparse.Namespace, cfg: TrackerConfig,
         with tqdm(total=seq.num_frames, desc=seq.name, unit="frame", disable=args.quiet, leave=False) as bar:
             tracks = track_kitti_sequence(seq, cfg, on_frame=lambda _k: bar.update(), exits=exits)
         write_kitti_results(path, tracks)
+        remove_sidecar(path)  # whole results: an incomplete marker of earlier ones does not apply
         if exits_file is not None:
             write_exits(exits_file, exits)
-        remove_sidecar(path)  # whole results: an incomplete marker of earlier ones does not apply
+            if seq.poses is None:
+                print(f"stmot track: warning: sequence {seq.name}: no poses/{seq.name}.txt, so no world placement "
+                      f"and no exits ({exits_file.name} has the header alone)", file=sys.stderr)
         summary.append((seq.name, seq.num_frames, len(tracks.frames), str(path)))
     print_table(["sequence", "frames", "boxes", "output"], summary)
     return 0

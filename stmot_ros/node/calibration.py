@@ -18,6 +18,7 @@ waited for.)
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import Any, Callable
 
 from msg_adapters.camera import CameraCalibration, camera_info_calibration
@@ -32,6 +33,7 @@ from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.throttle import ThrottledLog
 
 POSE_SAMPLES = 4096  # odometry samples kept at most (besides the odom_buffer seconds): 40 s at 100 Hz
+TF_MESSAGES_KEPT = 16  # /tf_static messages kept to look the mount up in again (one per latched publisher)
 
 
 class CalibrationState:
@@ -49,6 +51,7 @@ class CalibrationState:
         self.calibration: CameraCalibration | None = None
         self.camera: CameraModel | None = None
         self._mount: tuple[float, float, float, float] | None = None  # (x, y, height, pitch) from /tf_static
+        self._tf_static: deque[Any] = deque(maxlen=TF_MESSAGES_KEPT)  # looked up again when the frame changes
         self._odom_at: float | None = None       # clock s of the last odometry taken
         self._last_applied: bool | None = None   # whether the last frame was calibrated (None: no frame yet)
 
@@ -74,7 +77,12 @@ class CalibrationState:
             self._stats.drop("bad_camera_info")
             self._log.warning("bad_camera_info", f"camera_info rejected: {e}")
             return False
-        self.camera_frame = str(msg.header.frame_id) or self.camera_frame
+        frame = str(msg.header.frame_id) or self.camera_frame
+        if frame != self.camera_frame:  # the latched mount may have come first, for a frame not known then
+            self.camera_frame = frame
+            for tf in reversed(self._tf_static):
+                if self._take_mount(tf):
+                    break
         if calib != self.calibration:
             self.calibration = calib
             self.camera = self._camera_model(calib)
@@ -82,10 +90,16 @@ class CalibrationState:
         return True
 
     def tf_static(self, msg: Any) -> None:
-        """Take a TFMessage: the mount of the camera frame, when it holds one (said once per change)."""
+        """Take a TFMessage: the mount of the camera frame, when it holds one (said once per change). The last
+        :data:`TF_MESSAGES_KEPT` are kept, for a camera_info that names another frame later."""
+        self._tf_static.append(msg)
+        self._take_mount(msg)
+
+    def _take_mount(self, msg: Any) -> bool:
+        """Apply the mount of the camera frame in ``msg``; False when it holds none."""
         mount = camera_mount(msg, self.camera_frame)
         if mount is None:
-            return
+            return False
         parent, x, y, z, pitch = mount
         if (x, y, z, pitch) != self._mount:
             self._mount = (x, y, z, pitch)
@@ -93,6 +107,7 @@ class CalibrationState:
                        f"height {z:.3f} m, pitch {pitch:.4f} rad, offset ({x:.2f}, {y:.2f}) m")
             if self.calibration is not None:
                 self.camera = self._camera_model(self.calibration)
+        return True
 
     def odometry(self, msg: Any) -> bool:
         """Take an Odometry; False when it is rejected (counted as ``bad_odom``). Odometry older than the newest

@@ -12,8 +12,9 @@
 * ``tracks/image`` (with ``publish_debug_image``): the image with the tracks drawn (:func:`stmot_ros.draw.draw_tracks`),
   CDR bytes of a bgr8 ``sensor_msgs/Image``;
 * ``tracks/exits``, one message per track that left the safe-distance circle (:meth:`TrackPublisher.publish_exits`):
-  a Detection2DArray of one detection, stamped with the interpolated crossing time, holding the box there, the
-  track's id, class and last score, and the crossing point (odometry frame) in ``results[0].pose``;
+  a Detection2DArray of one detection, stamped with the interpolated crossing time (the stamp of the frame that
+  ended the track less ``ended_after_s``), holding the box there, the track's id, class and last score, and the
+  crossing point (odometry frame) in ``results[0].pose``;
 
 and hands each to its sink (the node's publishers' ``publish``). It also records each frame's latency: the
 node clock (``now_ns``) minus the frame's stamp.
@@ -84,7 +85,8 @@ class TrackPublisher:
             return
         enc = self.encoder(frame.frame_id)
         for e in exits:
-            self._exits(enc.encode(round(e.time * NS_PER_S), np.reshape(e.box, (1, 4)), [e.score], [e.track_id],
+            stamp_ns = frame.stamp_ns - round(e.ended_after_s * NS_PER_S)  # exact: the frame's stamp less a span
+            self._exits(enc.encode(stamp_ns, np.reshape(e.box, (1, 4)), [e.score], [e.track_id],
                                    positions=[e.world_xy], class_ids=[e.label or self.settings.class_id]))
 
     def encoder(self, frame_id: str) -> Detection2DArrayEncoder:

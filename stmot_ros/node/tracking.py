@@ -8,7 +8,8 @@ assembler hands over, with the camera model and ego pose of its stamp, and passe
 the frames held back go out; a stream that then resumes counts an early flush (those frames had less
 look-ahead). A frame without an image (the node runs without images) is tracked without the image features, in
 the frame of its detection array's header. The tracks that left the safe-distance circle in a frame go to
-``publish_exits`` at once (the track has ended: the output lag has nothing to amend).
+``publish_exits`` at once (the track has ended: the output lag has nothing to amend), so with a lag they come
+before the held-back frames that still report them.
 """
 from __future__ import annotations
 

@@ -36,6 +36,8 @@ TOPICS = [  # (direction, relative name, type, what)
     ("publishes", "tracks", "vision_msgs/Detection2DArray", "id = track id, results[0] = (its class, score)"),
     ("publishes", "tracks/markers", "visualization_msgs/MarkerArray", "in the odom frame (publish_markers)"),
     ("publishes", "tracks/image", "sensor_msgs/Image", "the image with the tracks (publish_debug_image)"),
+    ("publishes", "tracks/exits", "vision_msgs/Detection2DArray", "one per track that left the safe distance, "
+     "stamped at its crossing (eq. 1)"),
     ("publishes", "/diagnostics", "diagnostic_msgs/DiagnosticArray", "every diagnostics_period"),
 ]
 

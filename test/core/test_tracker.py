@@ -178,6 +178,29 @@ def test_track_leaving_the_safe_distance_ends_at_the_interpolated_crossing() -> 
     assert tracker.tracks == []
 
 
+def test_the_exit_box_is_interpolated_from_the_box_of_the_last_position_inside() -> None:
+    """Placed at 46.5 and 48.5 m, then a frame without calibration (49.5 m: no world position), then 50.5 m:
+    the crossing of 50 m is 3/4 of the way from 48.5 m (t = 0.1 s) to 50.5 m (t = 0.3 s), and so is its box,
+    from the 48.5 m box, not the unplaced 49.5 m one (height 320 * 1.75 / d px)."""
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1, safe_distance=50.0,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0)
+    tracker = Tracker(cfg)
+
+    def box(d: float) -> np.ndarray:
+        foot, height = 240.0 + cam.fx * 1.5 / d, cam.fx * 1.75 / d
+        return np.array([[320.0 - height / 5, foot - height, height / 2.5, height]])
+    for k, (d, placed) in enumerate([(46.5, True), (48.5, True), (49.5, False), (50.5, True)]):
+        tracker.step(FrameInput(Detections(box(d), np.array([1.0])), camera=cam if placed else None,
+                                ego_pose=EgoPose(0.1 * k, 0.0, 0.0, 0.0) if placed else None))
+    (e,) = tracker.exits
+    assert abs(e.time - 0.25) < 0.005 and abs(e.ended_after_s - 0.05) < 0.005
+    expected = box(48.5)[0] + 0.75 * (box(50.5)[0] - box(48.5)[0])
+    np.testing.assert_allclose(e.box, expected, atol=0.02)
+    assert abs(e.box[3] - 320.0 * 1.75 / 50.0) < 0.01
+
+
 def test_a_far_object_overlapping_in_the_image_does_not_end_a_track() -> None:
     """A track at 40 m whose detection is missed while a 70 m object overlaps it in the image: not an exit."""
     from stmot_ros.core.calibration import CameraModel, EgoPose

@@ -111,6 +111,18 @@ def test_with_camera_from_tf_the_first_frames_wait_for_the_mount_too() -> None:
     assert not state.missing_first_inputs()
 
 
+def test_a_mount_that_came_before_the_camera_info_naming_its_frame_is_found() -> None:
+    """On a real stack the latched /tf_static usually comes first, while the camera frame is not known yet."""
+    state, _, logger, _ = _state(camera_height=1.2)
+    state.tf_static(tf_message(f, [transform_stamped(f, T0, "base_link", "cam_optical", (0.0, 0.0, 1.65),
+                                                     quaternion_from_matrix(optical_mount_rotation(0.0)))]))
+    assert not logger.lines["info"]  # not the default frame "camera": nothing found yet
+    state.camera_info(camera_info(f, T0, "cam_optical", CALIB))
+    state.odometry(_odom(T0))
+    assert state.camera is not None and state.camera.mount_height == 1.65 and not state.missing_first_inputs()
+    assert "camera mount from /tf_static (base_link -> cam_optical)" in logger.lines["info"][0]
+
+
 def test_each_frames_calibration_outcome_names_what_is_missing() -> None:
     state, stats, _, clock = _state(max_odom_gap=0.5)
     state.inputs(T0)

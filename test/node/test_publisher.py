@@ -60,16 +60,17 @@ def test_each_exit_is_a_message_stamped_at_its_crossing() -> None:
     from stmot_ros.core.track import TrackExit
     run = Run(class_id="object")
     exits = [TrackExit(4, 1_700_000_000.25, np.array([30.0, 1.5]), np.array([10.0, 20.0, 8.0, 6.0]),
-                       np.array([31.0, 1.6]), 7.5, "car"),
+                       np.array([31.0, 1.6]), 7.5, "car", ended_after_s=0.25),
              TrackExit(6, 1_700_000_000.3, np.array([-2.0, 29.9]), np.array([100.0, 40.0, 4.0, 9.0]),
-                       np.array([-2.1, 30.5]), 0.25, None)]
+                       np.array([-2.1, 30.5]), 0.25, None, ended_after_s=0.2)]
     run.pub.publish_exits(FrameMeta(T0 + NS // 2, "cam", None), exits)
     assert len(run.exits) == 2 and not run.tracks
     msgs = [typestore().deserialize_cdr(b, DETECTION_ARRAY) for b in run.exits]
     rows = [detection_array_rows(m) for m in msgs]
-    assert [(r.frame_id, r.ids, r.class_ids) for r in rows] == [("cam", ("4",), ("car",)), ("cam", ("6",), ("object",))]
-    # the crossing time is float seconds (the ego poses'): its stamp is exact to the float's 0.24 us at 1.7e9 s
-    assert abs(rows[0].stamp_ns - (T0 + NS // 4)) < 500 and abs(rows[1].stamp_ns - (T0 + 3 * NS // 10)) < 500
+    # stamped at the frame that ended the track less the time since the crossing: exact to the ns, where the
+    # crossing time itself is float seconds (0.24 us apart at 1.7e9 s)
+    assert [(r.stamp_ns, r.frame_id, r.ids, r.class_ids) for r in rows] == [
+        (T0 + NS // 4, "cam", ("4",), ("car",)), (T0 + 3 * NS // 10, "cam", ("6",), ("object",))]
     np.testing.assert_array_equal(rows[1].boxes, [[100.0, 40.0, 4.0, 9.0]])
     assert rows[0].scores.tolist() == [7.5]
     where = msgs[1].detections[0].results[0].pose.pose.position

@@ -20,8 +20,20 @@ def test_help_names_every_parameter_with_its_default_and_the_topics() -> None:
     assert all(f"  {name} [" in text for name in FIELD_SPECS)
     assert NODE_SPECS["odom_wait"].description.split()[0] in text
     for topic in ("camera/image_raw", "camera/image_raw/compressed", "detections", "camera/camera_info", "odom",
-                  "/tf_static", "tracks", "tracks/markers", "tracks/image", "/diagnostics"):
+                  "/tf_static", "tracks", "tracks/markers", "tracks/image", "tracks/exits", "/diagnostics"):
         assert f" {topic} " in text, topic
+
+
+def test_every_topic_the_node_advertises_or_subscribes_is_in_the_help() -> None:
+    import re
+    from pathlib import Path
+
+    from stmot_ros.node.usage import TOPICS
+    source = (Path(__file__).parents[2] / "stmot_ros" / "node" / "tracker_node.py").read_text()
+    made = set(re.findall(r"_(?:advertise|subscribe)\(\w+, \"([^\"]+)\"", source))
+    assert {"tracks", "tracks/exits", "/diagnostics", "detections", "odom"} <= made  # the pattern finds them
+    missing = made - {name for _, name, _, _ in TOPICS}
+    assert not missing, f"topics of the node not in `stmot node --help`: {missing}"
 
 
 def test_help_only_before_ros_args() -> None:
