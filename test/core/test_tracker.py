@@ -1,6 +1,8 @@
 """Tracker behaviour on generated scenes: identities through a crossing, re-association after a gap."""
 from __future__ import annotations
 
+from typing import Any, Callable
+
 import numpy as np
 import pytest
 
@@ -178,19 +180,26 @@ def test_track_leaving_the_safe_distance_ends_at_the_interpolated_crossing() -> 
     assert tracker.tracks == []
 
 
-def test_the_exit_box_is_interpolated_from_the_box_of_the_last_position_inside() -> None:
-    """Placed at 46.5 and 48.5 m, then a frame without calibration (49.5 m: no world position), then 50.5 m:
-    the crossing of 50 m is 3/4 of the way from 48.5 m (t = 0.1 s) to 50.5 m (t = 0.3 s), and so is its box,
-    from the 48.5 m box, not the unplaced 49.5 m one (height 320 * 1.75 / d px)."""
-    from stmot_ros.core.calibration import CameraModel, EgoPose
+def _road(safe_distance: float) -> tuple[Any, Tracker, Callable[[float], np.ndarray]]:
+    """A 90-degree camera 1.5 m above a flat road (fx 320, horizon row 240), a one-hit tracker with that safe
+    distance, and the tlwh box of a 1.75 m object standing ``d`` m ahead."""
+    from stmot_ros.core.calibration import CameraModel
     cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)
-    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1, safe_distance=50.0,
-                                    fast_confirm_quantile=1.0, report_score_quantile=0.0)
-    tracker = Tracker(cfg)
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1,
+                                    safe_distance=safe_distance, fast_confirm_quantile=1.0, report_score_quantile=0.0)
 
     def box(d: float) -> np.ndarray:
         foot, height = 240.0 + cam.fx * 1.5 / d, cam.fx * 1.75 / d
         return np.array([[320.0 - height / 5, foot - height, height / 2.5, height]])
+    return cam, Tracker(cfg), box
+
+
+def test_the_exit_box_is_interpolated_from_the_box_of_the_last_position_inside() -> None:
+    """Placed at 46.5 and 48.5 m, then a frame without calibration (49.5 m: no world position), then 50.5 m:
+    the crossing of 50 m is 3/4 of the way from 48.5 m (t = 0.1 s) to 50.5 m (t = 0.3 s), and so is its box,
+    from the 48.5 m box, not the unplaced 49.5 m one (height 320 * 1.75 / d px)."""
+    from stmot_ros.core.calibration import EgoPose
+    cam, tracker, box = _road(safe_distance=50.0)
     for k, (d, placed) in enumerate([(46.5, True), (48.5, True), (49.5, False), (50.5, True)]):
         tracker.step(FrameInput(Detections(box(d), np.array([1.0])), camera=cam if placed else None,
                                 ego_pose=EgoPose(0.1 * k, 0.0, 0.0, 0.0) if placed else None))
@@ -203,15 +212,8 @@ def test_the_exit_box_is_interpolated_from_the_box_of_the_last_position_inside()
 
 def test_a_far_object_overlapping_in_the_image_does_not_end_a_track() -> None:
     """A track at 40 m whose detection is missed while a 70 m object overlaps it in the image: not an exit."""
-    from stmot_ros.core.calibration import CameraModel, EgoPose
-    cam = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)
-    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, min_hits=1, safe_distance=50.0,
-                                    fast_confirm_quantile=1.0, report_score_quantile=0.0)
-    tracker = Tracker(cfg)
-
-    def box(d: float) -> np.ndarray:
-        foot, height = 240.0 + cam.fx * 1.5 / d, cam.fx * 1.75 / d
-        return np.array([[320.0 - height / 5, foot - height, height / 2.5, height]])
+    from stmot_ros.core.calibration import EgoPose
+    cam, tracker, box = _road(safe_distance=50.0)
     for k in range(3):
         tracker.step(FrameInput(Detections(box(40.0), np.array([1.0])), camera=cam,
                                 ego_pose=EgoPose(0.1 * k, 0.0, 0.0, 0.0)))
@@ -219,7 +221,7 @@ def test_a_far_object_overlapping_in_the_image_does_not_end_a_track() -> None:
     foot70 = 240.0 + cam.fx * 1.5 / 70.0     # a box ending on this row stands 70 m away
     far = np.array([[near[0, 0], near[0, 1], near[0, 2], foot70 - near[0, 1]]])  # the upper part of the near box
     iou = float(iou_matrix(near, far)[0, 0])
-    assert iou >= cfg.second_pass_iou, iou  # the overlap alone would end the track
+    assert iou >= tracker.config.second_pass_iou, iou  # the overlap alone would end the track
     tracker.step(FrameInput(Detections(far, np.array([1.0])), camera=cam, ego_pose=EgoPose(0.3, 0, 0, 0)))
     assert tracker.exits == [] and len(tracker.tracks) == 1
 
