@@ -41,6 +41,7 @@ if str(_REPO) not in sys.path:  # run as a script: the repo root, for stmot_ros 
     sys.path.insert(0, str(_REPO))
 
 from stmot_ros.core.config import PRESETS, TrackerConfig, load_config  # noqa: E402
+from benchmarks.outputs import exit_code, write_outputs  # noqa: E402
 from stmot_ros.errors import StmotError  # noqa: E402
 from stmot_ros.kitti.dataset import KittiSequence, find_kitti_sequences  # noqa: E402
 from stmot_ros.kitti.evaluate import KittiEvaluationReport, evaluate_kitti  # noqa: E402
@@ -267,7 +268,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown", type=Path, help="write the tables as Markdown here")
     ap.add_argument("--json", type=Path, help="write every score as JSON here")
     args = ap.parse_args(argv)
-    try:
+
+    def body() -> int:
         if args.preset not in PRESETS:
             raise AblationError(f"--preset {args.preset!r}: not one of {', '.join(PRESETS)}")
         settings = parse_settings(args.settings, args.preset, Path(args.config) if args.config else None)
@@ -282,18 +284,9 @@ def main(argv: list[str] | None = None) -> int:
         results = run(settings, seqs, lambda msg: print(msg, flush=True))
         md = markdown(results, motion)
         print("\n" + md, end="")
-        if args.markdown:
-            args.markdown.write_text(md, encoding="utf-8")
-        if args.json:
-            args.json.write_text(json.dumps(to_json(results, motion), indent=1, allow_nan=False) + "\n",
-                                 encoding="utf-8")
-    except StmotError as e:
-        print(f"kitti_ablation: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"kitti_ablation: cannot write {e.filename}: {e.strerror}", file=sys.stderr)
-        return 2
-    return 0
+        write_outputs(args.markdown, md, args.json, to_json(results, motion), allow_nan=False)
+        return 0
+    return exit_code("kitti_ablation", body)
 
 
 if __name__ == "__main__":

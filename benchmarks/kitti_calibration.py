@@ -62,6 +62,7 @@ from stmot_ros.core.config import preset  # noqa: E402
 from stmot_ros.core.detection import Detections, iou_matrix  # noqa: E402
 from stmot_ros.core.ground_position import KITTI_SIZE_PRIORS, cut_at_bottom  # noqa: E402
 from stmot_ros.core.tracker import FrameInput, Tracker  # noqa: E402
+from benchmarks.outputs import exit_code, write_outputs  # noqa: E402
 from stmot_ros.errors import StmotError  # noqa: E402
 
 BANDS: tuple[tuple[float, float], ...] = ((0.0, 10.0), (10.0, 20.0), (20.0, 40.0), (40.0, np.inf))
@@ -583,7 +584,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown", type=Path)
     args = ap.parse_args(argv)
     log = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
-    try:
+
+    def body() -> int:
         results, sizes = {}, {}
         levels = [lv for lv in LEVELS if not (args.no_tracks and lv == "track")]
         results["kitti"], sizes["kitti"] = kitti_samples(args.kitti, args.sequences, preset(args.preset), levels, log)
@@ -592,17 +594,9 @@ def main(argv: list[str] | None = None) -> int:
                                                              preset(args.synth_preset), levels, log)
         rep = report(results, sizes)
         print(tables(rep, "simple"))
-        if args.markdown:
-            args.markdown.write_text(tables(rep, "github"), encoding="utf-8")
-        if args.json:
-            args.json.write_text(json.dumps(_finite(rep), indent=1, allow_nan=False), encoding="utf-8")
-    except StmotError as e:
-        print(f"kitti_calibration: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"kitti_calibration: cannot write {e.filename}: {e.strerror}", file=sys.stderr)
-        return 2
-    return 0
+        write_outputs(args.markdown, tables(rep, "github"), args.json, _finite(rep), allow_nan=False)
+        return 0
+    return exit_code("kitti_calibration", body)
 
 
 if __name__ == "__main__":

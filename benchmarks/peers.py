@@ -20,7 +20,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -31,6 +30,7 @@ import numpy as np  # noqa: E402
 
 sys.path[0] = str(Path(__file__).resolve().parents[1])  # repo root, so that benchmarks.peers is the package
 
+from benchmarks.outputs import finish  # noqa: E402
 from benchmarks.peers import norfair_peer  # noqa: E402
 from benchmarks.peers.common import rows_from_outputs  # noqa: E402
 from benchmarks.peers.registry import Peer, label, peers  # noqa: E402
@@ -170,19 +170,9 @@ def main() -> int:
         lines.append(f"Best {title}: " + ", ".join(f"{m} {v:.1f} ({p})" for m, (p, v) in best.items())
                      + "; ours `default` " + margins(ours["default"]["combined"], best)
                      + ", `near-online` " + margins(ours["near-online"]["combined"], best) + ".")
-    md = "\n".join(lines) + "\n"
-    print()
-    print(md)
-    elapsed = time.perf_counter() - t_start
-    print(f"total {elapsed:.0f} s")
-    if args.json:
-        args.json.write_text(json.dumps({"results": results, "fps": fps, "ours_fps": ours_fps,
-                                         "fps_ratio_ours_no_features_to_sort": ratio,
-                                         "best_online_peer": best_online, "best_peer": best_all,
-                                         "score_map": ACF_MAP.describe(), "seconds": elapsed},
-                                        indent=1) + "\n")
-    if args.markdown:
-        args.markdown.write_text(md)
+    finish(lines, t_start, args.markdown, args.json, {
+        "results": results, "fps": fps, "ours_fps": ours_fps, "fps_ratio_ours_no_features_to_sort": ratio,
+        "best_online_peer": best_online, "best_peer": best_all, "score_map": ACF_MAP.describe()})
     return 0
 
 

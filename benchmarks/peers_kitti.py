@@ -25,7 +25,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -36,12 +35,12 @@ from typing import Any  # noqa: E402
 if not __package__:  # run as a script: the repo root first, so that benchmarks.peers is the package
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
+from benchmarks.outputs import exit_code, finish  # noqa: E402
 from benchmarks.peers import norfair_peer  # noqa: E402
 from benchmarks.peers.common import Frame, rows_from_outputs  # noqa: E402
 from benchmarks.peers.registry import Peer, label, peers  # noqa: E402
 from benchmarks.peers.scores import POINTRCNN_MAP, ScoreMap  # noqa: E402
 from stmot_ros.core.config import load_config  # noqa: E402
-from stmot_ros.errors import StmotError  # noqa: E402
 from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiSequence, find_kitti_sequences  # noqa: E402
 from stmot_ros.kitti.evaluate import KITTI_EVAL_CLASSES, evaluate_kitti_folder  # noqa: E402
 from stmot_ros.kitti.results import KittiTracks, write_kitti_results  # noqa: E402
@@ -185,17 +184,9 @@ def run(args: argparse.Namespace) -> int:
     if fps:
         lines.append(f"Tracker-only frames/s on {fps_seq.name} ({fps_seq.num_frames} frames, 3 classes, median of "
                      f"{args.repeats}): " + ", ".join(f"{k} {v:.0f}" for k, v in fps.items()) + ".")
-    md = "\n".join(lines) + "\n"
-    print()
-    print(md)
-    elapsed = time.perf_counter() - t_start
-    print(f"total {elapsed:.0f} s")
-    if args.json:
-        args.json.write_text(json.dumps({"sequences": names, "results": results, "best_peer": best, "fps": fps,
-                                         "fps_sequence": args.fps_sequence, "score_map": POINTRCNN_MAP.describe(),
-                                         "seconds": elapsed}, indent=1) + "\n")
-    if args.markdown:
-        args.markdown.write_text(md)
+    finish(lines, t_start, args.markdown, args.json, {
+        "sequences": names, "results": results, "best_peer": best, "fps": fps, "fps_sequence": args.fps_sequence,
+        "score_map": POINTRCNN_MAP.describe()})
     return 0
 
 
@@ -214,11 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timing runs per tracker (median)")
     ap.add_argument("--fps-sequence", default="0020", help="sequence of the speed figures (default 0020)")
     args = ap.parse_args(argv)
-    try:
-        return run(args)
-    except StmotError as e:
-        print(f"peers_kitti: {e}", file=sys.stderr)
-        return 2
+    return exit_code("peers_kitti", lambda: run(args))
 
 
 if __name__ == "__main__":
