@@ -25,6 +25,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import math  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -41,7 +42,8 @@ from benchmarks.peers.common import Frame, rows_from_outputs  # noqa: E402
 from benchmarks.peers.registry import Peer, label, peers  # noqa: E402
 from benchmarks.peers.scores import POINTRCNN_MAP, ScoreMap  # noqa: E402
 from stmot_ros.core.config import load_config  # noqa: E402
-from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiSequence, find_kitti_sequences  # noqa: E402
+from stmot_ros.core.detection import cross_class_keep  # noqa: E402
+from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiDetections, KittiSequence, find_kitti_sequences  # noqa: E402
 from stmot_ros.kitti.evaluate import KITTI_EVAL_CLASSES, evaluate_kitti_folder  # noqa: E402
 from stmot_ros.kitti.results import KittiTracks, write_kitti_results  # noqa: E402
 from stmot_ros.kitti.tracking import track_kitti_sequence  # noqa: E402
@@ -57,10 +59,18 @@ def default_kitti() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "kitti"
 
 
-def class_frames(seq: KittiSequence, cls: str, score_map: ScoreMap) -> list[Frame]:
-    """The frames of ``seq``'s ``cls`` detections, (boxes tlwh px, mapped scores), KITTI frame k at index k."""
+def class_frames(seq: KittiSequence, cls: str, score_map: ScoreMap, class_nms_iou: float = 1.0,
+                 min_confidence: float = -math.inf) -> list[Frame]:
+    """The frames of ``seq``'s ``cls`` detections, (boxes tlwh px, mapped scores), KITTI frame k at index k; with
+    ``class_nms_iou`` < 1, after the cross-class suppression our tracker applies at that IoU among the detections
+    scoring at least ``min_confidence`` (raw) (:func:`stmot_ros.core.detection.cross_class_keep`)."""
     assert seq.detections is not None
-    return [(d.boxes, score_map(d.scores)) for d in (det.of_class(cls) for det in seq.detections)]
+    out = []
+    for det in seq.detections:
+        keep = cross_class_keep(det.boxes, det.scores, det.classes, class_nms_iou, det.scores >= min_confidence)
+        d = KittiDetections(det.boxes[keep], det.scores[keep], det.classes[keep]).of_class(cls)
+        out.append((d.boxes, score_map(d.scores)))
+    return out
 
 
 def peer_tracks(peer: Peer, settings: dict[str, Any], frames_by_class: dict[str, list[Frame]],
@@ -107,7 +117,9 @@ def run(args: argparse.Namespace) -> int:
     configs = {name: load_config(args.config, base=name) for name in args.preset}  # bad ones fail before work
     seqs = find_kitti_sequences(root, args.sequences)
     names = [s.name for s in seqs]
-    frames = {s.name: {c: class_frames(s, c, POINTRCNN_MAP) for c in KITTI_CLASSES} for s in seqs}
+    min_conf = load_config(args.config).min_confidence  # what our tracker drops first: the suppression's input
+    frames = {s.name: {c: class_frames(s, c, POINTRCNN_MAP, args.class_nms_iou, min_conf) for c in KITTI_CLASSES}
+              for s in seqs}
     if not norfair_peer.available():
         print("norfair is not installed (pip install norfair): its rows are left out", file=sys.stderr)
     peer_list = peers("kitti")
@@ -171,8 +183,10 @@ def run(args: argparse.Namespace) -> int:
         for m in METRICS:
             r = max((r for r in results if r["peer"] != "ours"), key=lambda r: r["classes"][cls]["combined"][m])
             best[cls][m] = (r["peer"], float(r["classes"][cls]["combined"][m]))
+    suppressed = f"; peers' detections after cross-class suppression at IoU {args.class_nms_iou} among those " \
+        f"scoring >= {min_conf} (raw)" if args.class_nms_iou < 1 else ""
     lines = [f"KITTI tracking, sequences {', '.join(names)}; Kitti2DBox, combined; peers' scores mapped by "
-             f"{POINTRCNN_MAP.describe()}.", ""]
+             f"{POINTRCNN_MAP.describe()}{suppressed}.", ""]
     for cls in KITTI_EVAL_CLASSES:
         lines += markdown(table[cls], cls) + [""]
     for cls in KITTI_EVAL_CLASSES:
@@ -186,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
                      f"{args.repeats}): " + ", ".join(f"{k} {v:.0f}" for k, v in fps.items()) + ".")
     finish(lines, t_start, args.markdown, args.json, {
         "sequences": names, "results": results, "best_peer": best, "fps": fps, "fps_sequence": args.fps_sequence,
-        "score_map": POINTRCNN_MAP.describe()})
+        "score_map": POINTRCNN_MAP.describe(), "peers_class_nms_iou": args.class_nms_iou})
     return 0
 
 
@@ -204,7 +218,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, help="also keep the KITTI results of each peer's defaults and of ours here")
     ap.add_argument("--repeats", type=int, default=3, help="timing runs per tracker (median)")
     ap.add_argument("--fps-sequence", default="0020", help="sequence of the speed figures (default 0020)")
+    ap.add_argument("--class-nms-iou", type=float, default=1.0,
+                    help="give the peers the cross-class suppression of our tracker (class_nms_iou) at this IoU, "
+                         "among the detections at or above --config's min_confidence (default 1: off)")
     args = ap.parse_args(argv)
+    if not 0.0 <= args.class_nms_iou <= 1.0:
+        ap.error(f"--class-nms-iou: {args.class_nms_iou} is outside [0, 1]")
     return exit_code("peers_kitti", lambda: run(args))
 
 

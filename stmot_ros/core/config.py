@@ -44,11 +44,13 @@ class TrackerConfig:
 
     # 1. detection clean-up
     min_confidence: float = -1e9
+    high_confidence: float = -1e9
     adaptive_confidence: bool = True
     high_score_quantile: float = 0.2
     low_score_quantile: float = 0.0
     score_window: int = 500
     nms_iou: float = 0.4
+    class_nms_iou: float = 1.0
     min_box_height: float = 0.0
     # 2. time and space calibration
     safe_distance: float = 50.0
@@ -131,6 +133,10 @@ class TrackerConfig:
 
 FIELD_SPECS: dict[str, FieldSpec] = {
     "min_confidence": FieldSpec("Detections scoring below this are dropped before anything else (detector units)."),
+    "high_confidence": FieldSpec(
+        "Detections scoring below this (detector units) are 'low': they may only extend a confirmed track in the "
+        "second pass, never start one (ByteTrack's use of low scores). The high threshold is the larger of this "
+        "and the quantile or min_confidence; the default leaves it to those."),
     "adaptive_confidence": FieldSpec(
         "Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), "
         "because score scales differ between detectors and scenes; when false, min_confidence alone is used."),
@@ -141,6 +147,11 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "extend an existing track in the second pass.", 0.0, 1.0),
     "score_window": FieldSpec("Number of most recent detection scores the quantiles are taken over.", 1, 1e6),
     "nms_iou": FieldSpec("Non-maximum suppression IoU threshold; 1 disables NMS.", 0.0, 1.0),
+    "class_nms_iou": FieldSpec(
+        "Detections of different classes that overlap above this IoU are taken for one object: the one with the "
+        "lower score is dropped before tracking (a detector with a model per class may report a cyclist as a "
+        "pedestrian too). Only detections at or above their class's min_confidence take part; 1 disables it.",
+        0.0, 1.0),
     "min_box_height": FieldSpec("Detections lower than this (pixels) are dropped.", 0.0, 1e5),
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
@@ -231,8 +242,9 @@ FIELD_SPECS: dict[str, FieldSpec] = {
 ASSOCIATION_RULES = ("gate", "paper")
 """The readings of match_threshold (see its FieldSpec)."""
 
-CLASS_WIDE = frozenset({"class_overrides", "output_lag", "spatial", "temporal"})
-"""Fields a class cannot override: one output lag per stream, and whether images are read at all."""
+CLASS_WIDE = frozenset({"class_overrides", "class_nms_iou", "output_lag", "spatial", "temporal"})
+"""Fields a class cannot override: one output lag per stream, whether images are read at all, and the
+cross-class suppression, which compares the classes."""
 
 
 def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
@@ -351,6 +363,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "safe_distance": 80.0,  # the stopping distance from about 100 km/h; 50 m drops cars a camera tracks
         "size_priors": True,  # place labelled boxes by class height and footprint (docs/calibration.md)
         "nms_iou": 0.6,  # cars parked in a row overlap in the image
+        "class_nms_iou": 0.5,  # a cyclist reported as a pedestrian too is one object (docs/kitti.md)
         "std_position": 0.05,
         "std_velocity": 0.05,
         "min_hits": 2,

@@ -85,6 +85,31 @@ def nms(boxes_tlwh: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.
     return order[keep]
 
 
+def cross_class_keep(boxes_tlwh: np.ndarray, scores: np.ndarray, labels: np.ndarray, iou_threshold: float,
+                     eligible: np.ndarray) -> np.ndarray:
+    """Boolean mask of the detections that cross-class suppression keeps.
+
+    Greedy, highest score first over the ``eligible`` detections: a detection is dropped when a kept detection of
+    another class with a higher score (ties: the earlier) overlaps it with IoU above ``iou_threshold``. Detections
+    of one class never suppress each other here (each class has its own NMS), and detections not ``eligible``
+    (e.g. below their class's confidence threshold) neither suppress nor are suppressed. ``iou_threshold >= 1``
+    keeps everything.
+    """
+    keep = np.ones(len(scores), dtype=bool)
+    idx = np.flatnonzero(eligible)
+    if iou_threshold >= 1.0 or len(idx) <= 1:
+        return keep
+    order = idx[np.argsort(-scores[idx], kind="stable")]
+    over = iou_matrix(boxes_tlwh[order], boxes_tlwh[order]) > iou_threshold
+    over &= labels[order][:, None] != labels[order][None, :]
+    suppressed = np.zeros(len(order), dtype=bool)
+    for i in range(len(order)):
+        if not suppressed[i]:
+            suppressed[i + 1:] |= over[i, i + 1:]
+    keep[order[suppressed]] = False
+    return keep
+
+
 def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
     """Boolean mask of detections with finite values, positive size and height >= ``min_height``."""
     b = dets.boxes

@@ -8,6 +8,11 @@ from then on (with no detections when the class has none, so that its tracks age
 (``Detections.labels`` None) are one class of their own, ``None``; with only those, the outputs, ids and
 snapshots are exactly those of a single :class:`Tracker`.
 
+With ``class_nms_iou`` below 1, detections of different classes overlapping above that IoU are taken for one
+object before the split: the lower-scoring one is dropped (a detector with a model per class may report one
+cyclist as a cyclist and as a pedestrian). Only detections at or above their class's ``min_confidence`` take
+part.
+
 Ids: each (class, tracker id) pair gets the next free id the first time it is seen, in class order and then in
 the tracker's order, and keeps it while the track lives.
 
@@ -22,7 +27,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from stmot_ros.core.config import TrackerConfig
-from stmot_ros.core.detection import Detections
+from stmot_ros.core.detection import Detections, cross_class_keep, valid_mask
 from stmot_ros.core.track import Track, TrackExit, TrackOutput, TrackSnapshot
 from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
 
@@ -88,6 +93,8 @@ class MultiClassTracker:
         for label in groups:
             if label not in self._trackers:
                 self._trackers[label] = Tracker(self.config.for_class(label))
+        if self.config.class_nms_iou < 1.0 and len(groups) > 1:
+            groups = self._suppress_across_classes(frame.detections, groups)
         outputs: list[TrackOutput] = []
         self.exits, self.last_snapshots = [], []
         for label, tracker in self._trackers.items():
@@ -101,6 +108,17 @@ class MultiClassTracker:
             outputs += [dataclasses.replace(o, track_id=self._id(label, o.track_id), label=label) for o in reported]
             self._forget_removed(label, tracker)
         return outputs
+
+    def _suppress_across_classes(self, dets: Detections,
+                                 groups: dict[str | None, Detections]) -> dict[str | None, Detections]:
+        """The groups after cross-class suppression (:func:`~stmot_ros.core.detection.cross_class_keep` at
+        ``class_nms_iou``) among the detections that pass their class's ``min_confidence``; a class whose
+        detections are all dropped has none in this frame."""
+        labels = np.asarray(dets.labels, dtype=object)
+        min_conf = np.array([self._trackers[label].config.min_confidence for label in labels.tolist()])
+        eligible = valid_mask(dets) & (dets.scores >= min_conf)
+        keep = cross_class_keep(dets.boxes, dets.scores, labels, self.config.class_nms_iou, eligible)
+        return groups if keep.all() else split_by_label(dets.select(keep))
 
     def _forget_removed(self, label: str | None, tracker: Tracker) -> None:
         """Drop the ids of ``label``'s tracks that ``tracker`` no longer has: they are never seen again, and

@@ -6,8 +6,8 @@ and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman 
 
 Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in docs/results.md's ablation):
 * a motion term, the IoU of the Kalman-predicted box with the detection, fused with the two feature terms;
-* a second association pass (ByteTrack-style): detections between the low and high score thresholds can only
-  extend unmatched confirmed tracks, by IoU;
+* a second association pass (ByteTrack-style): detections between the low and high score thresholds (or below
+  a fixed ``high_confidence``) can only extend unmatched confirmed tracks, by IoU;
 * adaptive score thresholds from running quantiles of the stream's scores (detection module);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
 * reporting: confirmed tracks are reported through up to ``report_max_misses`` missed frames with their
@@ -167,7 +167,7 @@ class Tracker:
             low = high = cfg.min_confidence
         dets = dets.select(dets.scores >= low)
         dets = dets.select(nms(dets.boxes, dets.scores, cfg.nms_iou))
-        return dets, dets.scores >= high
+        return dets, dets.scores >= max(high, cfg.high_confidence)
 
     # ------------------------------------------------------------------ 2. calibrate
     def _calibrate(self, dets: Detections, high: np.ndarray,

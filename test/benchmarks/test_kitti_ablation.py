@@ -33,7 +33,7 @@ def test_parse_builds_each_setting_on_the_base(tmp_path: Path) -> None:
     full, no_ego, default, raw, no_ped = parse_settings(f)
     base = load_config(KITTI_CONFIG, base="vehicle")
     assert (full.name, full.preset, full.calibrate, full.overrides, full.line) == ("full", "vehicle", True, {}, 1)
-    assert full.cfg == base and base.min_confidence == 2.0  # the kitti config on the vehicle preset
+    assert full.cfg == base and (base.min_confidence, base.high_confidence) == (1.0, 2.0)  # the kitti config on vehicle
     assert no_ego.cfg == base.replace(ego_motion_compensation=False) and no_ego.line == 3  # blank line skipped
     assert default.cfg == load_config(KITTI_CONFIG, base="default") and default.preset == "default"
     assert raw.calibrate is False and raw.overrides == {"safe_distance": 50} and raw.cfg.safe_distance == 50.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from benchmarks import peers_kitti
 from benchmarks.peers.registry import peers
 from benchmarks.peers.scores import POINTRCNN_MAP
-from stmot_ros.kitti.dataset import KITTI_CLASSES, find_kitti_sequences
+from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiDetections, find_kitti_sequences
 from stmot_ros.kitti.results import read_kitti_results
 from test.kitti.conftest import write_tiny_kitti
 
@@ -28,6 +29,19 @@ def test_class_frames_map_logits_per_class(tmp_path: Path) -> None:
     assert [len(b) for b, _ in car] == [2, 0, 0, 0]  # frame 2's zero-width box is dropped by the reader
     ped = peers_kitti.class_frames(seq, "pedestrian", POINTRCNN_MAP)
     assert ped[0][0].tolist() == [[400.0, 120.0, 30.0, 80.0]]
+
+
+def test_class_frames_can_give_the_peers_our_cross_class_suppression() -> None:
+    """A cyclist also reported as a pedestrian (IoU 0.82): with class_nms_iou 0.5 the peers see only the
+    cyclist, as our tracker does; a cyclist below min_confidence (raw) suppresses nothing."""
+    boxes = np.array([[100.0, 100, 40, 80], [104.0, 100, 40, 80]])
+    classes = np.array(["cyclist", "pedestrian"])
+    seq = SimpleNamespace(detections=[KittiDetections(boxes, np.array([6.0, 5.0]), classes),
+                                      KittiDetections(boxes, np.array([1.5, 5.0]), classes)])
+    ped = peers_kitti.class_frames(seq, "pedestrian", POINTRCNN_MAP, 0.5, 2.0)  # type: ignore[arg-type]
+    assert [len(b) for b, _ in ped] == [0, 1]
+    assert [len(b) for b, _ in peers_kitti.class_frames(seq, "cyclist", POINTRCNN_MAP, 0.5, 2.0)] == [1, 1]
+    assert [len(b) for b, _ in peers_kitti.class_frames(seq, "pedestrian", POINTRCNN_MAP)] == [1, 1]  # off
 
 
 def test_sort_on_a_tiny_folder_writes_valid_results_with_ids_unique_over_classes(tmp_path: Path) -> None:

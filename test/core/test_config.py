@@ -56,6 +56,13 @@ def test_the_paper_preset_takes_the_papers_steps_literally() -> None:
     assert preset("default").association_rule == "gate"
 
 
+def test_cross_class_suppression_is_off_but_in_the_vehicle_preset() -> None:
+    assert preset("default").class_nms_iou == 1.0 and preset("paper").class_nms_iou == 1.0
+    assert preset("vehicle").class_nms_iou == 0.5
+    with pytest.raises(ConfigError, match=r"class_nms_iou: 1.5 is outside \[0.0, 1.0\]"):
+        from_mapping({"class_nms_iou": 1.5})
+
+
 def test_association_rule_is_gate_or_paper() -> None:
     assert from_mapping({"association_rule": "paper"}).association_rule == "paper"
     with pytest.raises(ConfigError, match="association_rule: 'soft' is not one of gate, paper"):
@@ -113,6 +120,7 @@ def test_class_overrides_apply_to_their_class_only(tmp_path: Path) -> None:
     ("{01: {min_hits: 2}}", "class id 1 is not text (quote it"),
     ({"car": {"spatial": False}}, "class 'car': spatial is one setting for all classes"),
     ({"car": {"output_lag": 2}}, "class 'car': output_lag is one setting for all classes"),
+    ({"pedestrian": {"class_nms_iou": 0.3}}, "class 'pedestrian': class_nms_iou is one setting for all classes"),
 ])
 def test_bad_class_overrides_name_the_class_and_field(overrides: object, says: str) -> None:
     with pytest.raises(ConfigError) as err:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
+from stmot_ros.core.detection import Detections, ScoreQuantiles, cross_class_keep, iou_matrix, nms, valid_mask
 
 
 def test_iou_hand_computed() -> None:
@@ -25,6 +25,28 @@ def test_nms_threshold_is_strict() -> None:
     boxes = np.array([[0.0, 0, 10, 10], [5.0, 0, 10, 10]])  # IoU 1/3
     assert len(nms(boxes, np.array([1.0, 0.5]), 1.0 / 3.0)) == 2
     assert len(nms(boxes, np.array([1.0, 0.5]), 0.3)) == 1
+
+
+def test_cross_class_keep_drops_the_lower_score_of_another_class() -> None:
+    # 0 and 1 overlap at IoU 90/110 (x shifted by 1 of 10), 0 and 2 at 80/120 (by 2); 3 stands apart
+    boxes = np.array([[0.0, 0, 10, 10], [1.0, 0, 10, 10], [2.0, 0, 10, 10], [50.0, 0, 10, 10]])
+    labels = np.array(["cyclist", "pedestrian", "pedestrian", "pedestrian"], dtype=object)
+    scores = np.array([5.0, 4.0, 3.0, 1.0])
+    everyone = np.ones(4, dtype=bool)
+    # the cyclist (highest) suppresses both pedestrians over it; pedestrians never suppress each other here
+    assert cross_class_keep(boxes, scores, labels, 0.5, everyone).tolist() == [True, False, False, True]
+    # at 0.7 (above 80/120) the farther pedestrian stays
+    assert cross_class_keep(boxes, scores, labels, 0.7, everyone).tolist() == [True, False, True, True]
+    # the cyclist scoring lowest: the first pedestrian suppresses it, and the second pedestrian stays
+    assert cross_class_keep(boxes, np.array([1.0, 4.0, 3.0, 1.0]), labels, 0.5, everyone).tolist() == \
+        [False, True, True, True]
+    # a detection that is not eligible (below its class's threshold) neither suppresses nor is suppressed
+    assert cross_class_keep(boxes, scores, labels, 0.5, np.array([False, True, True, True])).tolist() == \
+        [True, True, True, True]
+    # ties keep the earlier box; 1 keeps everything; the threshold is strict (IoU 9/11 is not above 9/11)
+    assert cross_class_keep(boxes[:2], np.array([2.0, 2.0]), labels[:2], 0.5, everyone[:2]).tolist() == [True, False]
+    assert cross_class_keep(boxes, scores, labels, 1.0, everyone).all()
+    assert cross_class_keep(boxes[:2], scores[:2], labels[:2], 9 / 11, everyone[:2]).all()
 
 
 def test_valid_mask_rejects_nan_and_non_positive() -> None:

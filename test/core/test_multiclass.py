@@ -48,6 +48,35 @@ def test_a_detection_of_another_class_never_extends_a_track() -> None:
     assert tracker.classes == ["car", "pedestrian"]
 
 
+def _scored_frame(boxes: list[list[float]], labels: list[str], scores: list[float]) -> FrameInput:
+    return FrameInput(Detections(np.array(boxes, dtype=np.float64), np.array(scores),
+                                 np.array(labels, dtype=object)))
+
+
+def test_cross_class_suppression_keeps_one_object_of_two_classes() -> None:
+    """A cyclist reported as a pedestrian too (IoU 0.82): with class_nms_iou 0.5 only the cyclist is tracked;
+    off (1), both; a pedestrian far from it always stays."""
+    boxes = [[100, 100, 40, 80], [104, 100, 40, 80], [400, 100, 40, 80]]
+    labels = ["cyclist", "pedestrian", "pedestrian"]
+    for iou, reported in [(0.5, [("cyclist", 100.0), ("pedestrian", 400.0)]),
+                          (1.0, [("cyclist", 100.0), ("pedestrian", 104.0), ("pedestrian", 400.0)])]:
+        tracker = MultiClassTracker(CFG.replace(class_nms_iou=iou))
+        for _ in range(3):
+            out = tracker.step(_scored_frame(boxes, labels, [6.0, 5.0, 5.0]))
+        assert sorted((str(o.label), float(o.box[0])) for o in out) == reported
+
+
+def test_a_detection_below_its_classes_threshold_suppresses_nothing() -> None:
+    """The cyclist scores above the pedestrian but below the cyclists' own min_confidence: it is dropped by its
+    class, so it must not take the pedestrian with it."""
+    cfg = CFG.replace(class_nms_iou=0.5, class_overrides={"cyclist": {"min_confidence": 7.0}})
+    tracker = MultiClassTracker(cfg)
+    for _ in range(3):
+        out = tracker.step(_scored_frame([[100, 100, 40, 80], [104, 100, 40, 80]], ["cyclist", "pedestrian"],
+                                         [6.0, 5.0]))
+    assert [str(o.label) for o in out] == ["pedestrian"]
+
+
 def test_each_class_uses_its_overrides_and_ids_stay_unique() -> None:
     cfg = CFG.replace(class_overrides={"pedestrian": {"min_hits": 3, "fast_confirm_hits": 3}})
     tracker = MultiClassTracker(cfg)

@@ -249,3 +249,24 @@ def test_the_association_rule_decides_what_the_threshold_does(rule: str) -> None
     else:
         assert ids == [[1]] * 6 and len(tracker.tracks) == 1
         np.testing.assert_array_equal(models[5], models[2])  # the blue frames did not update the red model
+
+
+def test_a_fixed_high_confidence_lets_low_detections_only_extend_confirmed_tracks() -> None:
+    """Scores 5 then 1.5 with high_confidence 2: the track confirmed on the high detections goes on through the
+    low ones (second pass); a low detection alone never starts a track. Without high_confidence both are
+    high and the lone low object gets a track too."""
+    cfg = preset("default").replace(spatial=False, adaptive_confidence=False, min_confidence=1.0, min_hits=2,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0, report_max_misses=0,
+                                    report_detection_box=True)
+
+    def run(config: Any) -> list[list[tuple[int, float]]]:
+        tracker, out = Tracker(config), []
+        for k in range(6):
+            boxes = np.array([[100.0 + 2 * k, 50, BOX_W, BOX_H], [300.0, 50, BOX_W, BOX_H]])
+            scores = np.array([5.0 if k < 3 else 1.5, 1.5])
+            out.append([(o.track_id, float(o.box[0])) for o in tracker.step(FrameInput(Detections(boxes, scores)))])
+        return out
+
+    fixed = run(cfg.replace(high_confidence=2.0))
+    assert fixed[1:] == [[(1, 102.0 + 2 * k)] for k in range(5)]  # one track, through frames 3-5 (score 1.5)
+    assert [len(frame) for frame in run(cfg)[1:]] == [2] * 5  # the lone 1.5 object is tracked too
