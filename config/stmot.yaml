@@ -52,9 +52,9 @@ stmot_node:
     # --- tracker: uncomment to override the preset (values shown are the 'default' preset)
     # Detections scoring below this are dropped before anything else (detector units).
     # min_confidence: -1000000000.0
-    # Detections scoring below this (detector units) are 'low': they may only extend a confirmed track in the second pass, never start one (ByteTrack's use of low scores). The high threshold is the larger of this and the quantile or min_confidence; the default leaves it to those.
+    # Detections scoring below this (detector units) are 'low': they may only extend a confirmed track in the second pass, never start one (ByteTrack's use of low scores; with second_pass off they are unused). The high threshold is the larger of this and the quantile or min_confidence; the default leaves it to those.
     # high_confidence: -1000000000.0
-    # Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), because score scales differ between detectors and scenes; when false, min_confidence alone is used.
+    # Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), because score scales differ between detectors and scenes; when false, min_confidence and high_confidence set them.
     # adaptive_confidence: true
     # Quantile of recent scores above which a detection is 'high' (first pass, may start tracks).
     # high_score_quantile: 0.2
@@ -64,7 +64,7 @@ stmot_node:
     # score_window: 500
     # Non-maximum suppression IoU threshold; 1 disables NMS.
     # nms_iou: 0.4
-    # Detections of different classes that overlap above this IoU are taken for one object: the one with the lower score is dropped before tracking (a detector with a model per class may report a cyclist as a pedestrian too). Only detections at or above their class's min_confidence take part; 1 disables it.
+    # Detections of different classes that overlap above this IoU are taken for one object: the one with the lower score is dropped before tracking (a detector with a model per class may report a cyclist as a pedestrian too). Only detections at or above their class's min_confidence and min_box_height take part; 1 disables it.
     # class_nms_iou: 1.0
     # Detections lower than this (pixels) are dropped.
     # min_box_height: 0.0

@@ -135,11 +135,12 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "min_confidence": FieldSpec("Detections scoring below this are dropped before anything else (detector units)."),
     "high_confidence": FieldSpec(
         "Detections scoring below this (detector units) are 'low': they may only extend a confirmed track in the "
-        "second pass, never start one (ByteTrack's use of low scores). The high threshold is the larger of this "
-        "and the quantile or min_confidence; the default leaves it to those."),
+        "second pass, never start one (ByteTrack's use of low scores; with second_pass off they are unused). The "
+        "high threshold is the larger of this and the quantile or min_confidence; the default leaves it to those."),
     "adaptive_confidence": FieldSpec(
         "Derive the high/low score thresholds from running quantiles of the scores seen so far (per stream), "
-        "because score scales differ between detectors and scenes; when false, min_confidence alone is used."),
+        "because score scales differ between detectors and scenes; when false, min_confidence and "
+        "high_confidence set them."),
     "high_score_quantile": FieldSpec(
         "Quantile of recent scores above which a detection is 'high' (first pass, may start tracks).", 0.0, 1.0),
     "low_score_quantile": FieldSpec(
@@ -150,7 +151,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "class_nms_iou": FieldSpec(
         "Detections of different classes that overlap above this IoU are taken for one object: the one with the "
         "lower score is dropped before tracking (a detector with a model per class may report a cyclist as a "
-        "pedestrian too). Only detections at or above their class's min_confidence take part; 1 disables it.",
+        "pedestrian too). Only detections at or above their class's min_confidence and min_box_height take part; "
+        "1 disables it.",
         0.0, 1.0),
     "min_box_height": FieldSpec("Detections lower than this (pixels) are dropped.", 0.0, 1e5),
     "safe_distance": FieldSpec(

@@ -10,8 +10,8 @@ snapshots are exactly those of a single :class:`Tracker`.
 
 With ``class_nms_iou`` below 1, detections of different classes overlapping above that IoU are taken for one
 object before the split: the lower-scoring one is dropped (a detector with a model per class may report one
-cyclist as a cyclist and as a pedestrian). Only detections at or above their class's ``min_confidence`` take
-part.
+cyclist as a cyclist and as a pedestrian). Only detections at or above their class's ``min_confidence`` and
+``min_box_height`` take part; the time it takes counts in the ``clean`` stage.
 
 Ids: each (class, tracker id) pair gets the next free id the first time it is seen, in class order and then in
 the tracker's order, and keeps it while the track lives.
@@ -22,6 +22,7 @@ detections, and the optical flow of the whole image) is done once per class pres
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -53,7 +54,8 @@ class MultiClassTracker:
     def __init__(self, config: TrackerConfig) -> None:
         self.config = config
         self._trackers: dict[str | None, Tracker] = {}
-        self._spent = {s: 0.0 for s in STAGES}  # stage time of the trackers a reset dropped
+        # stage time of the trackers a reset dropped, and of the cross-class suppression
+        self._spent = {s: 0.0 for s in STAGES}
         self.reset()
 
     def reset(self) -> None:
@@ -94,7 +96,9 @@ class MultiClassTracker:
             if label not in self._trackers:
                 self._trackers[label] = Tracker(self.config.for_class(label))
         if self.config.class_nms_iou < 1.0 and len(groups) > 1:
+            t0 = time.perf_counter()
             groups = self._suppress_across_classes(frame.detections, groups)
+            self._spent["clean"] += time.perf_counter() - t0  # part of the detection clean-up
         outputs: list[TrackOutput] = []
         self.exits, self.last_snapshots = [], []
         for label, tracker in self._trackers.items():
@@ -112,11 +116,14 @@ class MultiClassTracker:
     def _suppress_across_classes(self, dets: Detections,
                                  groups: dict[str | None, Detections]) -> dict[str | None, Detections]:
         """The groups after cross-class suppression (:func:`~stmot_ros.core.detection.cross_class_keep` at
-        ``class_nms_iou``) among the detections that pass their class's ``min_confidence``; a class whose
+        ``class_nms_iou``) among the detections that pass their class's ``min_confidence`` and
+        ``min_box_height`` (a detection that its class's own NMS drops later still takes part); a class whose
         detections are all dropped has none in this frame."""
         labels = np.asarray(dets.labels, dtype=object)
-        min_conf = np.array([self._trackers[label].config.min_confidence for label in labels.tolist()])
-        eligible = valid_mask(dets) & (dets.scores >= min_conf)
+        configs = [self._trackers[label].config for label in labels.tolist()]
+        min_conf = np.array([c.min_confidence for c in configs])
+        min_height = np.array([c.min_box_height for c in configs])
+        eligible = valid_mask(dets) & (dets.scores >= min_conf) & (dets.boxes[:, 3] >= min_height)
         keep = cross_class_keep(dets.boxes, dets.scores, labels, self.config.class_nms_iou, eligible)
         return groups if keep.all() else split_by_label(dets.select(keep))
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections
@@ -54,22 +55,25 @@ def _scored_frame(boxes: list[list[float]], labels: list[str], scores: list[floa
 
 
 def test_cross_class_suppression_keeps_one_object_of_two_classes() -> None:
-    """A cyclist reported as a pedestrian too (IoU 0.82): with class_nms_iou 0.5 only the cyclist is tracked;
-    off (1), both; a pedestrian far from it always stays."""
-    boxes = [[100, 100, 40, 80], [104, 100, 40, 80], [400, 100, 40, 80]]
-    labels = ["cyclist", "pedestrian", "pedestrian"]
+    """A cyclist reported as a pedestrian too (IoU 0.82), the pedestrian first in the array: with class_nms_iou
+    0.5 only the higher-scoring cyclist is tracked; off (1), both; a pedestrian far from it always stays; the
+    suppression's time counts in the clean stage."""
+    boxes = [[104, 100, 40, 80], [100, 100, 40, 80], [400, 100, 40, 80]]
+    labels = ["pedestrian", "cyclist", "pedestrian"]
     for iou, reported in [(0.5, [("cyclist", 100.0), ("pedestrian", 400.0)]),
                           (1.0, [("cyclist", 100.0), ("pedestrian", 104.0), ("pedestrian", 400.0)])]:
         tracker = MultiClassTracker(CFG.replace(class_nms_iou=iou))
         for _ in range(3):
-            out = tracker.step(_scored_frame(boxes, labels, [6.0, 5.0, 5.0]))
+            out = tracker.step(_scored_frame(boxes, labels, [5.0, 6.0, 5.0]))
         assert sorted((str(o.label), float(o.box[0])) for o in out) == reported
+        assert tracker.stage_seconds["clean"] > 0
 
 
-def test_a_detection_below_its_classes_threshold_suppresses_nothing() -> None:
-    """The cyclist scores above the pedestrian but below the cyclists' own min_confidence: it is dropped by its
-    class, so it must not take the pedestrian with it."""
-    cfg = CFG.replace(class_nms_iou=0.5, class_overrides={"cyclist": {"min_confidence": 7.0}})
+@pytest.mark.parametrize("cyclists", [{"min_confidence": 7.0}, {"min_box_height": 100.0}])
+def test_a_detection_its_class_drops_suppresses_nothing(cyclists: dict[str, float]) -> None:
+    """The cyclist scores above the pedestrian but is below the cyclists' own min_confidence or min_box_height:
+    it is dropped by its class, so it must not take the pedestrian with it."""
+    cfg = CFG.replace(class_nms_iou=0.5, class_overrides={"cyclist": cyclists})
     tracker = MultiClassTracker(cfg)
     for _ in range(3):
         out = tracker.step(_scored_frame([[100, 100, 40, 80], [104, 100, 40, 80]], ["cyclist", "pedestrian"],

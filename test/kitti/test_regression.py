@@ -1,8 +1,9 @@
 """KITTI regression: the ``vehicle`` preset with the PointRCNN settings stays above measured floors.
 
 The floors are the combined Kitti2DBox HOTA, MOTA and IDF1 of car and pedestrian over the ten shared sequences
-(docs/kitti.md, "Tracking results") minus 1 point, so a change that costs accuracy on real driving fails here;
-raise them when the tracker gets better.
+(docs/kitti.md, "Tracking results") minus 1 point, so a change that costs accuracy on real driving fails here
+(losing the cross-class suppression does: pedestrian HOTA 41.0; the low-score extension is worth 0.2 HOTA per
+class, inside the margin, and is shown by test/core/test_tracker.py); raise them when the tracker gets better.
 """
 from __future__ import annotations
 
