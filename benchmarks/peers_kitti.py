@@ -59,18 +59,28 @@ def default_kitti() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "kitti"
 
 
+def frames_by_class(seq: KittiSequence, score_map: ScoreMap, class_nms_iou: float = 1.0,
+                    min_confidence: float = -math.inf) -> dict[str, list[Frame]]:
+    """Class -> the frames of ``seq``'s detections of that class, (boxes tlwh px, mapped scores), KITTI frame k at
+    index k; with ``class_nms_iou`` < 1, after the cross-class suppression our tracker applies at that IoU among
+    the detections scoring at least ``min_confidence`` (raw) (:func:`stmot_ros.core.detection.cross_class_keep`,
+    once per frame for all classes)."""
+    assert seq.detections is not None
+    out: dict[str, list[Frame]] = {c: [] for c in KITTI_CLASSES}
+    for det in seq.detections:
+        if class_nms_iou < 1.0:
+            keep = cross_class_keep(det.boxes, det.scores, det.classes, class_nms_iou, det.scores >= min_confidence)
+            det = KittiDetections(det.boxes[keep], det.scores[keep], det.classes[keep])
+        for cls, frames in out.items():
+            d = det.of_class(cls)
+            frames.append((d.boxes, score_map(d.scores)))
+    return out
+
+
 def class_frames(seq: KittiSequence, cls: str, score_map: ScoreMap, class_nms_iou: float = 1.0,
                  min_confidence: float = -math.inf) -> list[Frame]:
-    """The frames of ``seq``'s ``cls`` detections, (boxes tlwh px, mapped scores), KITTI frame k at index k; with
-    ``class_nms_iou`` < 1, after the cross-class suppression our tracker applies at that IoU among the detections
-    scoring at least ``min_confidence`` (raw) (:func:`stmot_ros.core.detection.cross_class_keep`)."""
-    assert seq.detections is not None
-    out = []
-    for det in seq.detections:
-        keep = cross_class_keep(det.boxes, det.scores, det.classes, class_nms_iou, det.scores >= min_confidence)
-        d = KittiDetections(det.boxes[keep], det.scores[keep], det.classes[keep]).of_class(cls)
-        out.append((d.boxes, score_map(d.scores)))
-    return out
+    """The frames of ``seq``'s ``cls`` detections (see :func:`frames_by_class`)."""
+    return frames_by_class(seq, score_map, class_nms_iou, min_confidence)[cls]
 
 
 def peer_tracks(peer: Peer, settings: dict[str, Any], frames_by_class: dict[str, list[Frame]],
@@ -118,8 +128,7 @@ def run(args: argparse.Namespace) -> int:
     seqs = find_kitti_sequences(root, args.sequences)
     names = [s.name for s in seqs]
     min_conf = load_config(args.config).min_confidence  # what our tracker drops first: the suppression's input
-    frames = {s.name: {c: class_frames(s, c, POINTRCNN_MAP, args.class_nms_iou, min_conf) for c in KITTI_CLASSES}
-              for s in seqs}
+    frames = {s.name: frames_by_class(s, POINTRCNN_MAP, args.class_nms_iou, min_conf) for s in seqs}
     if not norfair_peer.available():
         print("norfair is not installed (pip install norfair): its rows are left out", file=sys.stderr)
     peer_list = peers("kitti")
