@@ -88,8 +88,9 @@ class MultiClassTracker:
         """The class ids seen so far, in order of first appearance."""
         return list(self._trackers)
 
-    def step(self, frame: FrameInput) -> list[TrackOutput]:
-        """Process one frame; returns the confirmed tracks associated in it, each with its class id."""
+    def step(self, frame: FrameInput, learn: bool = True) -> list[TrackOutput]:
+        """Process one frame; returns the confirmed tracks associated in it, each with its class id.
+        ``learn=False``: see :meth:`Tracker.step`."""
         self.frame_count += 1
         groups = split_by_label(frame.detections)
         for label in groups:
@@ -104,7 +105,7 @@ class MultiClassTracker:
         for label, tracker in self._trackers.items():
             dets = groups.get(label)
             reported = tracker.step(dataclasses.replace(frame, detections=Detections.empty() if dets is None
-                                                        else dets))
+                                                        else dets), learn)
             self.last_snapshots += [dataclasses.replace(s, track_id=self._id(label, s.track_id), label=label)
                                     for s in tracker.last_snapshots]
             self.exits += [dataclasses.replace(e, track_id=self._id(label, e.track_id), label=label)
@@ -112,6 +113,11 @@ class MultiClassTracker:
             outputs += [dataclasses.replace(o, track_id=self._id(label, o.track_id), label=label) for o in reported]
             self._forget_removed(label, tracker)
         return outputs
+
+    def learn(self) -> None:
+        """Apply the last frame's learning of every class (see :meth:`Tracker.learn`)."""
+        for tracker in self._trackers.values():
+            tracker.learn()
 
     def _suppress_across_classes(self, dets: Detections,
                                  groups: dict[str | None, Detections]) -> dict[str | None, Detections]:

@@ -1,7 +1,7 @@
 """The online spatiotemporal tracker: one :meth:`Tracker.step` per frame, as named steps.
 
 clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes) -> update -> spawn -> retire
--> report. Each step is a function of its own module (see the package docstring); this module only orders them
+-> report -> learn. Each step is a function of its own module (see the package docstring); this module only orders them
 and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
 
 Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in docs/results.md's ablation):
@@ -14,6 +14,12 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
   predicted box, and not while the mean score of their detections is below a stream quantile;
 * the colour cosine is rescaled from [``spatial_floor``, 1] to [0, 1], because histograms of different people
   are already alike.
+
+Learning (the feature histories and ILDA taking in the frame's matches and new tracks, and letting go of the
+retired ones) comes after the report, since the report does not depend on it: a caller may publish the frame's
+tracks first and call :meth:`Tracker.learn` afterwards (``step(frame, learn=False)``), so that the learning
+overlaps with the next frame's transport. The next step learns first if it was not called; either way the
+tracker's results are the same.
 """
 from __future__ import annotations
 
@@ -70,6 +76,18 @@ class _Candidates:
 
 
 @dataclass
+class _Learning:
+    """A frame's learning, in the order it is applied: the first-pass matches' features, an ILDA solve, the new
+    tracks' features, the retired tracks' ILDA classes removed (indices are rows of ``cand``)."""
+
+    cand: _Candidates
+    matched: list[tuple[Track, int]]
+    solve: bool
+    spawned: list[tuple[Track, int]]
+    retired: list[int]
+
+
+@dataclass
 class _Predicted:
     """Kalman predictions of all live tracks for this frame, stacked in ``self.tracks`` order.
 
@@ -102,6 +120,7 @@ class Tracker:
         Changes of the feature layout (histogram bins or stripes, ILDA components), the score window or the
         flow grid reset the tracker; every other change takes effect from the next frame.
         """
+        self.learn()  # the last frame's learning under the settings it was matched with
         old, self.config = self.config, config
         self._kalman = kf.KalmanParams(config.std_position, config.std_velocity, config.std_measurement)
         layout = ("hist_bins_hue", "hist_bins_sat", "hist_bins_val", "hist_stripes", "ilda_components",
@@ -124,10 +143,13 @@ class Tracker:
         self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
         self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
         self.last_snapshots: list[TrackSnapshot] = []  # every live track at the end of the last frame
+        self._learning: _Learning | None = None  # the last frame's learning, until learn() applies it
 
     # ------------------------------------------------------------------ the frame loop
-    def step(self, frame: FrameInput) -> list[TrackOutput]:
-        """Process one frame; returns the confirmed tracks associated in it."""
+    def step(self, frame: FrameInput, learn: bool = True) -> list[TrackOutput]:
+        """Process one frame; returns the confirmed tracks associated in it. ``learn=False`` leaves the
+        frame's learning to :meth:`learn` (see the module docstring)."""
+        self.learn()
         self.frame_count += 1
         self._pose = frame.ego_pose
         self.exits = []
@@ -142,14 +164,32 @@ class Tracker:
             cand = self._features(dets, high, world, frame.image, flow)
             cand.foot_xy = foot
         with self._timed("assignment"):
-            first, second, learn = self._associate(cand, pred)
+            first, second, to_learn = self._associate(cand, pred)
         with self._timed("update"):
-            self._update(pred, cand, first, second, learn)
+            self._learning = todo = _Learning(cand, [], False, [], [])
+            self._update(pred, cand, first, second, to_learn, todo)
             self._leave(pred, first, second)
-            self._spawn(cand, first)
-            self._retire()
+            self._spawn(cand, first, todo)
+            self._retire(todo)
         self.last_snapshots = self.snapshots()
+        if learn:
+            self.learn()
         return self._report(self.last_snapshots)
+
+    def learn(self) -> None:
+        """Apply the last frame's learning to the appearance models (nothing when it was applied already)."""
+        todo, self._learning = self._learning, None
+        if todo is None:
+            return
+        with self._timed("update"):
+            for t, d in todo.matched:
+                self._add_features(t, todo.cand, d)
+            if todo.solve:
+                self._ilda.solve()
+            for t, d in todo.spawned:
+                self._add_features(t, todo.cand, d)
+            for track_id in todo.retired:
+                self._ilda.remove_class(track_id)
 
     def _timed(self, stage: str) -> _StageTimer:
         return _StageTimer(self.stage_seconds, stage)
@@ -306,9 +346,9 @@ class Tracker:
 
     # ------------------------------------------------------------------ update, spawn, retire
     def _update(self, pred: _Predicted, cand: _Candidates, first: Assignment,
-                second: tuple[Assignment, np.ndarray] | None, learn: np.ndarray) -> None:
-        """Kalman-correct every matched track in one batch; the first-pass matches flagged in ``learn`` also
-        update features/ILDA."""
+                second: tuple[Assignment, np.ndarray] | None, learn: np.ndarray, todo: _Learning) -> None:
+        """Kalman-correct every matched track in one batch; the first-pass matches flagged in ``learn`` are to
+        update features/ILDA (:meth:`learn`)."""
         high_idx = np.flatnonzero(cand.high)
         ti, di = first.matches[:, 0], high_idx[first.matches[:, 1]]
         n_first = len(ti)
@@ -333,9 +373,8 @@ class Tracker:
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if k < n_first and learn[k]:
-                self._add_features(t, cand, d)
-        if learn.any() and cand.spatial is not None:
-            self._ilda.solve()
+                todo.matched.append((t, d))
+        todo.solve = bool(learn.any()) and cand.spatial is not None
 
     def _confirmable(self, t: Track) -> bool:
         """``min_hits`` associations, or ``fast_confirm_hits`` of a mean score above the fast-confirm quantile."""
@@ -359,7 +398,7 @@ class Tracker:
             else:
                 track.temporal.add(cand.temporal[d])
 
-    def _spawn(self, cand: _Candidates, first: Assignment) -> None:
+    def _spawn(self, cand: _Candidates, first: Assignment, todo: _Learning) -> None:
         """Unmatched high-score detections of the first pass start tentative tracks."""
         high_idx = np.flatnonzero(cand.high)
         new = high_idx[first.unmatched_detections]
@@ -375,7 +414,7 @@ class Tracker:
             if cand.world_xy is not None:
                 t.world_xy, t.world_pose, t.world_box = cand.world_xy[d], self._pose, cand.dets.boxes[d]
                 t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
-            self._add_features(t, cand, d)
+            todo.spawned.append((t, d))
             self.tracks.append(t)
 
     def _leave(self, pred: _Predicted, first: Assignment, second: tuple[Assignment, np.ndarray] | None) -> None:
@@ -418,14 +457,14 @@ class Tracker:
                                         ended_after_s=(1.0 - s) * span))
             t.state = TrackState.DELETED
 
-    def _retire(self) -> None:
+    def _retire(self, todo: _Learning) -> None:
         cfg = self.config
         alive: list[Track] = []
         for t in self.tracks:
             limit = cfg.max_age if t.is_confirmed else cfg.max_age_tentative
             if t.misses > limit or t.state is TrackState.DELETED:
                 t.state = TrackState.DELETED
-                self._ilda.remove_class(t.track_id)
+                todo.retired.append(t.track_id)
             else:
                 alive.append(t)
         self.tracks = alive

@@ -9,7 +9,9 @@ the frames held back go out; a stream that then resumes counts an early flush (t
 look-ahead). A frame without an image (the node runs without images) is tracked without the image features, in
 the frame of its detection array's header. The tracks that left the safe-distance circle in a frame go to
 ``publish_exits`` at once (the track has ended: the output lag has nothing to amend), so with a lag they come
-before the held-back frames that still report them.
+before the held-back frames that still report them. The tracker learns from a frame (its appearance models'
+update, :meth:`~stmot_ros.core.tracker.Tracker.learn`) after the frame's tracks are published: in a lockstep
+replay, while the next frame is on its way.
 """
 from __future__ import annotations
 
@@ -93,7 +95,7 @@ class TrackingPipeline:
             return
         dets = self._detections.tracker_detections(parsed)
         camera, pose = self._calibration.inputs(stamp_ns)
-        self.tracker.step(FrameInput(dets, pixels, camera, pose))
+        self.tracker.step(FrameInput(dets, pixels, camera, pose), learn=False)
         if self._flushed:
             self._stats.early_flushes += 1
             self._flushed = False
@@ -103,6 +105,7 @@ class TrackingPipeline:
             self._publish_exits(frame, self.tracker.exits)
         for done, outputs in self._lagged.push(frame, self.tracker.last_snapshots):
             self._publish(done, outputs, self.live_ids)
+        self.tracker.learn()  # after publishing: the tracks do not wait for the appearance models' update
         self._last_frame = self._clock()
         self._stats.processed(1000.0 * (time.perf_counter() - t0 + (0.0 if image is None else image.decode_s)))
 

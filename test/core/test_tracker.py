@@ -270,3 +270,27 @@ def test_a_fixed_high_confidence_lets_low_detections_only_extend_confirmed_track
     fixed = run(cfg.replace(high_confidence=2.0))
     assert fixed[1:] == [[(1, 102.0 + 2 * k)] for k in range(5)]  # one track, through frames 3-5 (score 1.5)
     assert [len(frame) for frame in run(cfg)[1:]] == [2] * 5  # the lone 1.5 object is tracked too
+
+
+def test_learning_left_for_later_gives_the_same_tracks_and_models() -> None:
+    """step(learn=False) reports the same tracks; the models wait for learn() (or the next step) and then equal
+    those of step() - new tracks, a target hidden past max_age (its track retired) and the crossing included."""
+    cfg = preset("default").replace(spatial=True, temporal=True, adaptive_confidence=False, max_age=4)
+    scene = _scene(60)
+    now, later = Tracker(cfg), Tracker(cfg)
+    for k, (img, boxes) in enumerate(scene):
+        keep = np.array([not (20 <= k < 30 and i == 0) for i in range(len(boxes))])
+        frame = FrameInput(Detections(boxes[keep], np.full(int(keep.sum()), 50.0)), img)
+        a, b = now.step(frame), later.step(frame, learn=False)
+        assert [(o.track_id, o.box.tolist()) for o in a] == [(o.track_id, o.box.tolist()) for o in b], k
+        if k == 0:  # the new tracks' colour models are not made yet
+            assert [t.spatial is None for t in later.tracks] == [True, True]
+        if k % 2:  # on even frames the next step learns first
+            later.learn()
+            later.learn()  # nothing left to learn
+            for s, t in zip(now.tracks, later.tracks):
+                assert s.track_id == t.track_id and s.spatial is not None and t.spatial is not None
+                np.testing.assert_array_equal(s.spatial.mean, t.spatial.mean)
+            np.testing.assert_array_equal(now._ilda.feature_weights(cfg.ilda_blend),
+                                          later._ilda.feature_weights(cfg.ilda_blend))
+    assert now._next_id == later._next_id > 3  # the hidden target came back as a new track

@@ -169,3 +169,20 @@ def test_two_classes_never_share_a_track_and_each_keeps_its_class() -> None:
     car = next(t for t, c in classes.items() if c == {"car"})
     assert all(o.label == "pedestrian" for o in published[-1][1]) and car not in {o.track_id for o in
                                                                                    published[-1][1]}
+
+
+def test_a_frame_is_published_before_the_tracker_learns_from_it() -> None:
+    """The appearance models' update waits until the frame's tracks are out, and is done when process returns."""
+    run = Run()
+    pending: list[bool] = []
+    publish = run.p._publish
+
+    def publish_and_look(frame: FrameMeta, outputs: Any, live: Any) -> None:
+        pending.append(any(t._learning is not None for t in run.p.tracker._trackers.values()))
+        publish(frame, outputs, live)
+
+    run.p._publish = publish_and_look
+    for k in range(5):
+        run.frame(k)
+        assert all(t._learning is None for t in run.p.tracker._trackers.values())
+    assert pending == [True] * 5
