@@ -52,8 +52,13 @@ def main() -> int:
         bag = work / "bag" / seq.name
         with claim_domain() as ca, claim_domain() as cb:
             claims = {"A": ca, "B": cb}
-            envs = {name: {**claims[name].env(), "PYTHONPATH": str(root.resolve())}
+            # PYTHONSAFEPATH: `python -m` would otherwise put the working directory (this checkout) first
+            envs = {name: {**claims[name].env(), "PYTHONPATH": str(root.resolve()), "PYTHONSAFEPATH": "1"}
                     for name, root in (("A", args.a), ("B", args.b))}
+            for name, env in envs.items():  # which code each node will run, said before any replay
+                where = subprocess.run([sys.executable, "-c", "import stmot_ros; print(stmot_ros.__file__)"], env=env,
+                                       cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
+                print(f"node {name}: {Path(where).parent.parent}", flush=True)
             node = [sys.executable, "-m", "stmot_ros.node.node"]
             with node_process(ca, node_args, work / "a.log", command=node, env=envs["A"]), \
                     node_process(cb, node_args, work / "b.log", command=node, env=envs["B"]):

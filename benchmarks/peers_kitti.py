@@ -41,8 +41,8 @@ from benchmarks.peers import norfair_peer  # noqa: E402
 from benchmarks.peers.common import Frame, rows_from_outputs  # noqa: E402
 from benchmarks.peers.registry import Peer, label, peers  # noqa: E402
 from benchmarks.peers.scores import POINTRCNN_MAP, ScoreMap  # noqa: E402
-from stmot_ros.core.config import load_config  # noqa: E402
-from stmot_ros.core.detection import cross_class_keep  # noqa: E402
+from stmot_ros.core.config import FIELD_SPECS, load_config  # noqa: E402
+from stmot_ros.core.detection import cross_class_keep, scale_widths  # noqa: E402
 from stmot_ros.kitti.dataset import KITTI_CLASSES, KittiDetections, KittiSequence, find_kitti_sequences  # noqa: E402
 from stmot_ros.kitti.evaluate import KITTI_EVAL_CLASSES, evaluate_kitti_folder  # noqa: E402
 from stmot_ros.kitti.results import KittiTracks, write_kitti_results  # noqa: E402
@@ -60,11 +60,13 @@ def default_kitti() -> Path:
 
 
 def frames_by_class(seq: KittiSequence, score_map: ScoreMap, class_nms_iou: float = 1.0,
-                    min_confidence: float = -math.inf) -> dict[str, list[Frame]]:
+                    min_confidence: float = -math.inf,
+                    width_scales: dict[str, float] | None = None) -> dict[str, list[Frame]]:
     """Class -> the frames of ``seq``'s detections of that class, (boxes tlwh px, mapped scores), KITTI frame k at
     index k; with ``class_nms_iou`` < 1, after the cross-class suppression our tracker applies at that IoU among
     the detections scoring at least ``min_confidence`` (raw) (:func:`stmot_ros.core.detection.cross_class_keep`,
-    once per frame for all classes)."""
+    once per frame for all classes); a class in ``width_scales`` gets its box widths scaled about their centres
+    (after the suppression, as our tracker's ``box_width_scale``)."""
     assert seq.detections is not None
     out: dict[str, list[Frame]] = {c: [] for c in KITTI_CLASSES}
     for det in seq.detections:
@@ -73,7 +75,8 @@ def frames_by_class(seq: KittiSequence, score_map: ScoreMap, class_nms_iou: floa
             det = KittiDetections(det.boxes[keep], det.scores[keep], det.classes[keep])
         for cls, frames in out.items():
             d = det.of_class(cls)
-            frames.append((d.boxes, score_map(d.scores)))
+            scale = (width_scales or {}).get(cls, 1.0)
+            frames.append((d.boxes if scale == 1.0 else scale_widths(d.boxes, scale), score_map(d.scores)))
     return out
 
 
@@ -128,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
     seqs = find_kitti_sequences(root, args.sequences)
     names = [s.name for s in seqs]
     min_conf = load_config(args.config).min_confidence  # what our tracker drops first: the suppression's input
-    frames = {s.name: frames_by_class(s, POINTRCNN_MAP, args.class_nms_iou, min_conf) for s in seqs}
+    frames = {s.name: frames_by_class(s, POINTRCNN_MAP, args.class_nms_iou, min_conf, args.box_width_scale)
+              for s in seqs}
     if not norfair_peer.available():
         print("norfair is not installed (pip install norfair): its rows are left out", file=sys.stderr)
     peer_list = peers("kitti")
@@ -194,6 +198,9 @@ def run(args: argparse.Namespace) -> int:
             best[cls][m] = (r["peer"], float(r["classes"][cls]["combined"][m]))
     suppressed = f"; peers' detections after cross-class suppression at IoU {args.class_nms_iou} among those " \
         f"scoring >= {min_conf} (raw)" if args.class_nms_iou < 1 else ""
+    if args.box_width_scale:
+        suppressed += "; peers' box widths scaled about their centres: " + ", ".join(
+            f"{c} {v}" for c, v in args.box_width_scale.items())
     lines = [f"KITTI tracking, sequences {', '.join(names)}; Kitti2DBox, combined; peers' scores mapped by "
              f"{POINTRCNN_MAP.describe()}{suppressed}.", ""]
     for cls in KITTI_EVAL_CLASSES:
@@ -209,8 +216,26 @@ def run(args: argparse.Namespace) -> int:
                      f"{args.repeats}): " + ", ".join(f"{k} {v:.0f}" for k, v in fps.items()) + ".")
     finish(lines, t_start, args.markdown, args.json, {
         "sequences": names, "results": results, "best_peer": best, "fps": fps, "fps_sequence": args.fps_sequence,
-        "score_map": POINTRCNN_MAP.describe(), "peers_class_nms_iou": args.class_nms_iou})
+        "score_map": POINTRCNN_MAP.describe(), "peers_class_nms_iou": args.class_nms_iou,
+        "peers_box_width_scale": args.box_width_scale})
     return 0
+
+
+def width_scales(ap: argparse.ArgumentParser, items: list[str]) -> dict[str, float]:
+    """``CLASS=SCALE`` items -> {class: scale}; a bad item ends the command (exit code 2) naming it."""
+    out: dict[str, float] = {}
+    for item in items:
+        cls, sep, value = item.partition("=")
+        try:
+            scale = float(value) if sep else math.nan
+        except ValueError:
+            scale = math.nan
+        spec = FIELD_SPECS["box_width_scale"]
+        if cls not in KITTI_CLASSES or not spec.low <= scale <= spec.high or cls in out:
+            ap.error(f"--box-width-scale: {item!r} is not CLASS=SCALE with CLASS one of {', '.join(KITTI_CLASSES)} "
+                     f"(each once) and SCALE in [{spec.low}, {spec.high}]")
+        out[cls] = scale
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -230,9 +255,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--class-nms-iou", type=float, default=1.0,
                     help="give the peers the cross-class suppression of our tracker (class_nms_iou) at this IoU, "
                          "among the detections at or above --config's min_confidence (default 1: off)")
+    ap.add_argument("--box-width-scale", nargs="+", default=[], metavar="CLASS=SCALE",
+                    help="give the peers our tracker's box-width correction (box_width_scale) for these classes, "
+                         "e.g. pedestrian=0.64 (default: none)")
     args = ap.parse_args(argv)
     if not 0.0 <= args.class_nms_iou <= 1.0:
         ap.error(f"--class-nms-iou: {args.class_nms_iou} is outside [0, 1]")
+    args.box_width_scale = width_scales(ap, args.box_width_scale)
     return exit_code("peers_kitti", lambda: run(args))
 
 

@@ -68,6 +68,8 @@ stmot_node:
     # class_nms_iou: 1.0
     # Detections lower than this (pixels) are dropped.
     # min_box_height: 0.0
+    # Each detection box's width is multiplied by this about its centre before NMS and tracking, so tracks are matched and reported with the scaled boxes; for a detector whose boxes are wider than the objects by a steady factor (a lidar detector's 3D boxes projected to the image: PointRCNN's pedestrians are 1.56 times their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the boxes as they are.
+    # box_width_scale: 1.0
     # Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated (only when a camera model and ego pose are available).
     # safe_distance: 50.0
     # Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the paper; needs camera model and ego pose).

@@ -101,7 +101,8 @@ def _print_table(headers: Sequence[str], rows: Iterable[Sequence[object]],
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", type=Path, help="YAML file of tracker settings (on top of the preset)")
+    p.add_argument("--config", type=Path, help="YAML file of tracker settings, on top of the preset (a nested "
+                                                 "class_overrides section merges into the preset's, class by class)")
     from stmot_ros.core.config import PRESETS
 
     p.add_argument("--preset", default="default", choices=list(PRESETS), help="base settings")

@@ -52,6 +52,7 @@ class TrackerConfig:
     nms_iou: float = 0.4
     class_nms_iou: float = 1.0
     min_box_height: float = 0.0
+    box_width_scale: float = 1.0
     # 2. time and space calibration
     safe_distance: float = 50.0
     ego_motion_compensation: bool = True
@@ -155,6 +156,13 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "1 disables it.",
         0.0, 1.0),
     "min_box_height": FieldSpec("Detections lower than this (pixels) are dropped.", 0.0, 1e5),
+    "box_width_scale": FieldSpec(
+        "Each detection box's width is multiplied by this about its centre before NMS and tracking, so tracks are "
+        "matched and reported with the scaled boxes; for a detector whose boxes are wider than the objects by a "
+        "steady factor (a lidar detector's 3D boxes projected to the image: PointRCNN's pedestrians are 1.56 times "
+        "their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the "
+        "boxes as they are.",
+        0.1, 10.0),
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
@@ -431,7 +439,11 @@ def load_config(path: str | Path | None = None, base: str = "default") -> Tracke
     """Load a YAML file of tracker settings on top of preset ``base``.
 
     The file is a mapping of field names to values, either at top level or under ``tracker:``; a ROS parameter
-    file (``<node>: ros__parameters: ...``) is accepted too, keeping only tracker fields.
+    file (``<node>: ros__parameters: ...``) is accepted too, keeping only tracker fields. A nested
+    ``class_overrides`` section is merged into the preset's, class by class and setting by setting (a detector's
+    file can add a class's box setting and keep the preset's confirmation settings of that class; an empty
+    section changes nothing); given as one quoted string, as a ROS parameter is, it replaces them (``''``
+    clears them).
     """
     cfg = preset(base)
     if path is None:
@@ -455,4 +467,13 @@ def load_config(path: str | Path | None = None, base: str = "default") -> Tracke
                 known = {f.name for f in fields(TrackerConfig)}
                 data = {k: v for k, v in value["ros__parameters"].items() if k in known}
                 break
+    sections = data.get("class_overrides")
+    if isinstance(sections, Mapping) and all(isinstance(v, Mapping) for v in sections.values()):
+        merged: dict[str, dict[str, Any]] = dict(class_overrides(cfg.class_overrides))
+        for label, values in sections.items():
+            if not isinstance(label, str):  # YAML 1.1 reads 01 as 1 and off as false
+                raise ConfigError(f"{path}: class_overrides: class id {label!r} is not text (quote it, e.g. "
+                                  f"'{label}')")
+            merged[label] = {**merged.get(label, {}), **values}
+        data = {**data, "class_overrides": merged}
     return from_mapping({**to_mapping(cfg), **data}, source=str(path))

@@ -110,6 +110,14 @@ def cross_class_keep(boxes_tlwh: np.ndarray, scores: np.ndarray, labels: np.ndar
     return keep
 
 
+def scale_widths(boxes_tlwh: np.ndarray, scale: float) -> np.ndarray:
+    """(N, 4) tlwh boxes with their widths multiplied by ``scale`` about their centres (a new array)."""
+    out = np.array(boxes_tlwh, dtype=np.float64, copy=True)
+    out[:, 0] += out[:, 2] * (1.0 - scale) / 2.0
+    out[:, 2] *= scale
+    return out
+
+
 def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
     """Boolean mask of detections with finite values, positive size and height >= ``min_height``."""
     b = dets.boxes

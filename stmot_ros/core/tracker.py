@@ -9,6 +9,8 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
 * a second association pass (ByteTrack-style): detections between the low and high score thresholds (or below
   a fixed ``high_confidence``) can only extend unmatched confirmed tracks, by IoU;
 * adaptive score thresholds from running quantiles of the stream's scores (detection module);
+* ``box_width_scale``: detection boxes narrowed (or widened) about their centres before NMS, for a detector whose
+  boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
 * reporting: confirmed tracks are reported through up to ``report_max_misses`` missed frames with their
   predicted box, and not while the mean score of their detections is below a stream quantile;
@@ -35,7 +37,7 @@ from stmot_ros.core.association import Assignment, assign, fuse
 from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, crossing_fraction,
                                         within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
-from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, valid_mask
+from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, scale_widths, valid_mask
 from stmot_ros.core.ego_motion import compensate
 from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
@@ -199,6 +201,8 @@ class Tracker:
         cfg = self.config
         keep = valid_mask(raw, cfg.min_box_height) & (raw.scores >= cfg.min_confidence)
         dets = raw if keep.all() else raw.select(keep)
+        if cfg.box_width_scale != 1.0:
+            dets = Detections(scale_widths(dets.boxes, cfg.box_width_scale), dets.scores, dets.labels)
         self._scores.add(dets.scores)  # stream statistics: thresholds, early confirmation, report gating
         if cfg.adaptive_confidence:
             low, high = self._scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile,

@@ -44,6 +44,23 @@ def test_class_frames_can_give_the_peers_our_cross_class_suppression() -> None:
     assert [len(b) for b, _ in peers_kitti.class_frames(seq, "pedestrian", POINTRCNN_MAP)] == [1, 1]  # off
 
 
+def test_class_frames_can_give_the_peers_our_box_width_correction(tmp_path: Path) -> None:
+    """pedestrian=0.5: the 30 px wide pedestrian box becomes 15 px about its centre; cars keep theirs."""
+    seq, = find_kitti_sequences(write_tiny_kitti(tmp_path))
+    frames = peers_kitti.frames_by_class(seq, POINTRCNN_MAP, width_scales={"pedestrian": 0.5})
+    assert frames["pedestrian"][0][0].tolist() == [[407.5, 120.0, 15.0, 80.0]]
+    assert frames["car"][0][0].tolist() == peers_kitti.class_frames(seq, "car", POINTRCNN_MAP)[0][0].tolist()
+
+
+@pytest.mark.parametrize("item", ["ped=0.6", "pedestrian", "pedestrian=x", "pedestrian=0.05", "car=1 car=2"])
+def test_main_refuses_a_bad_box_width_scale_in_one_line(item: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        peers_kitti.main(["--box-width-scale", *item.split()])
+    item = item.split()[-1]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and item in err[-1] and "--box-width-scale" in err[-1]
+
+
 def test_sort_on_a_tiny_folder_writes_valid_results_with_ids_unique_over_classes(tmp_path: Path) -> None:
     root = write_tiny_kitti(tmp_path / "kitti")
     seq, = find_kitti_sequences(root)

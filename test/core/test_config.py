@@ -111,6 +111,30 @@ def test_class_overrides_apply_to_their_class_only(tmp_path: Path) -> None:
     assert load_config(path).for_class("cyclist").max_age == 3
 
 
+def test_a_files_class_overrides_section_is_merged_into_the_presets(tmp_path: Path) -> None:
+    """vehicle has {pedestrian: {min_hits: 3, report_max_misses: 2}}: a file's nested section adds to and changes
+    that class's settings and adds classes; a quoted string replaces the whole field; a bad setting in the section
+    is still named."""
+    path = tmp_path / "c.yaml"
+    path.write_text("class_overrides:\n  pedestrian: {box_width_scale: 0.5, min_hits: 4}\n  cyclist: {max_age: 3}\n",
+                    encoding="utf-8")
+    cfg = load_config(path, base="vehicle")
+    ped = cfg.for_class("pedestrian")
+    assert (ped.box_width_scale, ped.min_hits, ped.report_max_misses) == (0.5, 4, 2)
+    assert cfg.for_class("cyclist").max_age == 3 and cfg.for_class("car").box_width_scale == 1.0
+    path.write_text('class_overrides: "{pedestrian: {box_width_scale: 0.5}}"\n', encoding="utf-8")
+    ped = load_config(path, base="vehicle").for_class("pedestrian")
+    assert (ped.box_width_scale, ped.min_hits, ped.report_max_misses) == (0.5, 2, 0)  # the preset's own values
+    path.write_text("class_overrides:\n  pedestrian: {box_width_scale: 0.01}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="box_width_scale: 0.01 is outside"):
+        load_config(path, base="vehicle")
+    path.write_text("class_overrides:\n  01: {min_hits: 2}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"c.yaml: class_overrides: class id 1 is not text \(quote it"):
+        load_config(path, base="vehicle")
+    path.write_text("class_overrides: {}\n", encoding="utf-8")  # an empty section changes nothing
+    assert load_config(path, base="vehicle").class_overrides == preset("vehicle").class_overrides
+
+
 @pytest.mark.parametrize("overrides, says", [
     ({"pedestrian": {"min_hitz": 2}}, "class 'pedestrian': unknown tracker setting 'min_hitz'"),
     ({"pedestrian": {"min_hits": 0}}, "class_overrides of 'pedestrian': min_hits: 0 is outside [1, 1000]"),

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from stmot_ros.core.detection import Detections, ScoreQuantiles, cross_class_keep, iou_matrix, nms, valid_mask
+from stmot_ros.core.detection import (Detections, ScoreQuantiles, cross_class_keep, iou_matrix, nms, scale_widths,
+                                      valid_mask)
 
 
 def test_iou_hand_computed() -> None:
@@ -63,3 +64,11 @@ def test_score_quantiles() -> None:
     low, high = q.thresholds(0.0, 0.5, floor=-1.0)
     assert low == 20.0 and high == 35.0
     assert q.thresholds(0.0, 0.5, floor=30.0) == (30.0, 35.0)
+
+
+def test_scale_widths_keeps_the_centre_and_the_height() -> None:
+    boxes = np.array([[10.0, 20.0, 40.0, 80.0], [0.0, 0.0, 3.0, 5.0]])
+    out = scale_widths(boxes, 0.5)
+    assert out.tolist() == [[20.0, 20.0, 20.0, 80.0], [0.75, 0.0, 1.5, 5.0]]
+    assert boxes[0, 0] == 10.0  # the input is left as it was
+    assert scale_widths(boxes, 2.0)[0].tolist() == [-10.0, 20.0, 80.0, 80.0]

@@ -272,6 +272,21 @@ def test_a_fixed_high_confidence_lets_low_detections_only_extend_confirmed_track
     assert [len(frame) for frame in run(cfg)[1:]] == [2] * 5  # the lone 1.5 object is tracked too
 
 
+def test_box_width_scale_narrows_the_detections_about_their_centres() -> None:
+    """A 40 px wide detection at x 100 with box_width_scale 0.5 is tracked and reported 20 px wide at x 110; two
+    boxes that overlap at IoU 0.6 only at full width (NMS 0.5) both survive the narrowing (IoU 1/3)."""
+    cfg = preset("default").replace(spatial=False, adaptive_confidence=False, min_hits=1, nms_iou=0.5,
+                                    report_score_quantile=0.0, report_detection_box=True, box_width_scale=0.5)
+    tracker = Tracker(cfg)
+    for k in range(3):
+        boxes = np.array([[100.0, 50.0, 40.0, 80.0], [110.0, 50.0, 40.0, 80.0]])  # IoU 30/50 wide, 10/30 narrow
+        outs = tracker.step(FrameInput(Detections(boxes, np.array([5.0, 4.0]))))
+        assert sorted(o.box.tolist() for o in outs) == [[110.0, 50.0, 20.0, 80.0], [120.0, 50.0, 20.0, 80.0]], k
+    wide = Tracker(cfg.replace(box_width_scale=1.0))
+    assert [o.box.tolist() for o in wide.step(FrameInput(Detections(boxes, np.array([5.0, 4.0]))))] == \
+        [[100.0, 50.0, 40.0, 80.0]]
+
+
 def test_learning_left_for_later_gives_the_same_tracks_and_models() -> None:
     """step(learn=False) reports the same tracks; the models wait for learn() (or the next step) and then equal
     those of step() - new tracks, a target hidden past max_age (its track retired) and the crossing included."""
@@ -291,6 +306,36 @@ def test_learning_left_for_later_gives_the_same_tracks_and_models() -> None:
             for s, t in zip(now.tracks, later.tracks):
                 assert s.track_id == t.track_id and s.spatial is not None and t.spatial is not None
                 np.testing.assert_array_equal(s.spatial.mean, t.spatial.mean)
+                assert (s.temporal is None) == (t.temporal is None)  # no flow on the first frame
+                if s.temporal is not None and t.temporal is not None:
+                    np.testing.assert_array_equal(s.temporal.mean, t.temporal.mean)
             np.testing.assert_array_equal(now._ilda.feature_weights(cfg.ilda_blend),
                                           later._ilda.feature_weights(cfg.ilda_blend))
     assert now._next_id == later._next_id > 3  # the hidden target came back as a new track
+
+
+@pytest.mark.parametrize("learn_at_once", [True, False])
+def test_the_learning_keeps_the_order_matched_solve_spawned_retired(learn_at_once: bool) -> None:
+    """Frame 4: A (track 1) is matched, B (track 2, max_age 0) is gone and retired, C is new (track 3): ILDA takes
+    A's histogram, is solved, takes C's, then lets B go - in that order, and only in learn() when it is left for
+    later."""
+    cfg = preset("default").replace(spatial=True, temporal=False, adaptive_confidence=False, min_hits=1,
+                                    max_age=0, fast_confirm_quantile=1.0)
+    rng = np.random.default_rng(5)
+    img = rng.integers(0, 255, size=(H, W, 3)).astype(np.uint8)
+    a, b, c = [20.0, 50, BOX_W, BOX_H], [200.0, 50, BOX_W, BOX_H], [380.0, 50, BOX_W, BOX_H]
+    tracker = Tracker(cfg)
+    calls: list[tuple[Any, ...]] = []
+    ilda = tracker._ilda
+    update, solve, remove = ilda.update, ilda.solve, ilda.remove_class
+    ilda.update = lambda label, x: (calls.append(("update", label)), update(label, x))[1]  # type: ignore[method-assign]
+    ilda.solve = lambda: (calls.append(("solve",)), solve())[1]  # type: ignore[method-assign]
+    ilda.remove_class = lambda label: (calls.append(("remove", label)), remove(label))[1]  # type: ignore[method-assign]
+    for k in range(5):
+        boxes = np.array([a, b] if k < 4 else [a, c])
+        calls.clear()
+        tracker.step(FrameInput(Detections(boxes, np.full(2, 50.0)), img), learn=learn_at_once)
+        if not learn_at_once:
+            assert calls == []
+            tracker.learn()
+    assert calls == [("update", 1), ("solve",), ("update", 3), ("remove", 2)]

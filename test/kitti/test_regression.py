@@ -2,8 +2,9 @@
 
 The floors are the combined Kitti2DBox HOTA, MOTA and IDF1 of car and pedestrian over the ten shared sequences
 (docs/kitti.md, "Tracking results") minus 1 point, so a change that costs accuracy on real driving fails here
-(losing the cross-class suppression does: pedestrian HOTA 41.0; the low-score extension is worth 0.2 HOTA per
-class, inside the margin, and is shown by test/core/test_tracker.py); raise them when the tracker gets better.
+(losing the cross-class suppression does: pedestrian HOTA 52.8 without it, 55.3 with it; so does losing the
+pedestrian box-width correction: 42.9; the low-score extension is worth 0.2 car and 0.1 pedestrian HOTA, inside
+the margin, and is shown by test/core/test_tracker.py); raise them when the tracker gets better.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from stmot_ros.kitti.tracking import track_kitti_sequence
 REPO = Path(__file__).resolve().parents[2]
 # measured 2026-12-17 (`stmot track ../shared/kitti -o r --preset vehicle --config config/kitti_pointrcnn.yaml &&
 # stmot eval --gt ../shared/kitti --results r`): class -> HOTA, MOTA, IDF1
-MEASURED = {"car": (72.9, 78.2, 86.9), "pedestrian": (42.9, 43.6, 66.2)}
+MEASURED = {"car": (72.9, 78.2, 86.9), "pedestrian": (55.3, 59.9, 75.5)}
 MARGIN = 1.0
 
 
