@@ -93,10 +93,12 @@ def run(args: argparse.Namespace) -> int:
         det, lab, z = (np.array([p[k] for p in pairs]) for k in range(3))
         iou = [float(iou_matrix(d[None], g[None])[0, 0]) for d, g in zip(det, lab)]
         centre = (det[:, 0] + det[:, 2] / 2 - lab[:, 0] - lab[:, 2] / 2) / lab[:, 2]
+        top = (det[:, 1] - lab[:, 1]) / lab[:, 3]
+        bottom = (det[:, 1] + det[:, 3] - lab[:, 1] - lab[:, 3]) / lab[:, 3]
         print(f"{cls}: {len(pairs)} pairs, median IoU {np.median(iou):.3f}, width ratio "
               f"{ratio(list(det[:, 2] / lab[:, 2])):.3f}, height ratio {ratio(list(det[:, 3] / lab[:, 3])):.3f}, "
-              f"centre offset {np.median(centre):+.3f} widths, top {np.median((det[:, 1] - lab[:, 1]) / lab[:, 3]):+.3f}"
-              f" and bottom {np.median((det[:, 1] + det[:, 3] - lab[:, 1] - lab[:, 3]) / lab[:, 3]):+.3f} heights")
+              f"centre offset {np.median(centre):+.3f} widths, top {np.median(top):+.3f} and bottom "
+              f"{np.median(bottom):+.3f} heights")
         if cls == "pedestrian":
             for lo, hi in BANDS:
                 band = (z >= lo) & (z < hi)
