@@ -146,6 +146,19 @@ def _data(body: memoryview, pos: int, end: int, order: _Order) -> memoryview:
 _U8 = struct.Struct("B")
 
 
+def header_stamp_ns(data: bytes | bytearray | memoryview) -> int | None:
+    """The header stamp (ns) of a serialized message whose first field is a std_msgs/Header, read without the
+    rest; None when the bytes are not CDR or too short to hold one."""
+    try:
+        order, body = _open(data, "message")
+    except AdapterError:
+        return None
+    if len(body) < 8:
+        return None
+    sec, nanosec = order.stamp.unpack_from(body, 0)
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
 def image_from_cdr(data: bytes | bytearray | memoryview) -> RawImage:
     """The fields of a serialized ``sensor_msgs/msg/Image``; AdapterError when the bytes are not a complete one
     (the pixels' consistency with the sizes is :func:`msg_adapters.images.image_to_bgr`'s to check)."""

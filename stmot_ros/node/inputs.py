@@ -10,7 +10,9 @@ Overload: a message that waited in its subscription queue behind the node's work
 (:func:`queue_delay_s`, from the middleware's reception stamp) longer than ``max_queue_delay`` came faster than
 the node tracks. It
 is counted for its input rate and let go unread - its frame is dropped unprocessed, counted once (by its
-detection array) as ``dropped_overload`` with a throttled WARN - so that the node catches up with the stream
+detection array) as ``dropped_overload`` with a throttled WARN; the detection array of an image let go so goes
+with it, even when it did not wait as long itself (only its header stamp is read), so that no half of a frame is
+left unpaired - so that the node catches up with the stream
 at once (a late frame costs no decoding, no parsing of its boxes and no tracking) instead of tracking ever
 older frames. What happened to each message read goes into ``stats.images`` / ``stats.detections`` for the
 health rules: None, or why it was rejected (an array whose every box is invalid counts as rejected).
@@ -18,12 +20,13 @@ health rules: None, or why it was rejected (an array whose every box is invalid 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Mapping
 from typing import Any, Callable, NamedTuple, TypeVar
 
 import numpy as np
 
-from msg_adapters.cdr_reader import compressed_image_from_cdr, detection_rows_from_cdr, image_from_cdr
+from msg_adapters.cdr_reader import compressed_image_from_cdr, detection_rows_from_cdr, header_stamp_ns, image_from_cdr
 from msg_adapters.errors import AdapterError
 from msg_adapters.images import compressed_image_to_bgr, image_to_bgr
 from msg_adapters.vision import DetectionRows
@@ -33,6 +36,7 @@ from stmot_ros.node.stats import NodeStats
 from stmot_ros.node.throttle import ThrottledLog
 
 T = TypeVar("T")
+LET_GO_KEPT = 64  # stamps of the images let go for overload kept, for their detection arrays
 
 
 class ParsedDetections(NamedTuple):
@@ -84,6 +88,7 @@ class InputReader:
         ``max_queue_delay`` at each message."""
         self._stats, self._log, self._clock = stats, log, clock
         self.settings = settings or NodeSettings()
+        self._images_let_go: deque[tuple[int, float]] = deque(maxlen=LET_GO_KEPT)  # (stamp ns, s it waited)
 
     def _read(self, topic: str, read: Callable[[Any], T], raw: bytes, drop: str, what: str) -> T | None:
         """Count ``raw`` on ``topic`` and read it; None when AdapterError rejects it (dropped as ``drop``, WARN
@@ -109,7 +114,10 @@ class InputReader:
         that waited ``queued_s`` in its queue; None when the bytes are not one, or it waited too long. Pixels
         that do not decode are None (WARN "image skipped")."""
         if self._late("image", queued_s):
-            return None  # its frame is counted with its detections
+            stamp = header_stamp_ns(raw)
+            if stamp is not None:
+                self._images_let_go.append((stamp, queued_s))  # its frame is counted with its detections
+            return None
         t0 = time.perf_counter()
         compressed = kind == "compressed"
         msg = self._read("image", compressed_image_from_cdr if compressed else image_from_cdr, raw, "bad_image",
@@ -134,12 +142,12 @@ class InputReader:
         ``stats.period``."""
         if received_ns > 0:
             self._stats.period.add(received_ns)
+        image_let_go = self._take_image_let_go(raw) if self._images_let_go else None
         if self._late("detections", queued_s):
-            self._stats.overload_drop()
-            self._log.warning("overload", f"overloaded: a frame waited {queued_s:.2f} s for the node "
-                              f"(max_queue_delay {self.settings.max_queue_delay} s): dropped unprocessed to keep "
-                              f"latency bounded ({self._stats.dropped['overload']} so far)")
-            return None
+            return self._drop_frame(queued_s)
+        if image_let_go is not None:  # its image was let go: the frame goes, counted now
+            self._stats.tick("detections", self._clock())
+            return self._drop_frame(image_let_go)
         parsed = self._read("detections", detection_rows_from_cdr, raw, "bad_detections", "detections message")
         if parsed is None:
             return None
@@ -149,6 +157,30 @@ class InputReader:
         self._stats.detections.add(f"all {bad} boxes invalid (non-finite or non-positive)"
                                    if bad and not len(rows.boxes) else None)
         return rows.stamp_ns, ParsedDetections(rows, bad)
+
+    def _take_image_let_go(self, raw: bytes) -> float | None:
+        """How long the image of ``raw``'s frame waited when it was let go for overload (and forget it), None when
+        it was not; the images let go of older frames are forgotten too (their detections no longer come)."""
+        stamp = header_stamp_ns(raw)
+        if stamp is None:
+            return None
+        waited = next((s for t, s in self._images_let_go if t == stamp), None)
+        kept = [(t, s) for t, s in self._images_let_go if t > stamp]
+        self._images_let_go.clear()
+        self._images_let_go.extend(kept)
+        return waited
+
+    def reset(self) -> None:
+        """The source restarted: the images let go belong to the stream before."""
+        self._images_let_go.clear()
+
+    def _drop_frame(self, queued_s: float) -> None:
+        """A frame dropped unprocessed for overload (one of its messages waited ``queued_s``): counted, WARN."""
+        self._stats.overload_drop()
+        self._log.warning("overload", f"overloaded: a frame waited {queued_s:.2f} s for the node "
+                          f"(max_queue_delay {self.settings.max_queue_delay} s): dropped unprocessed to keep "
+                          f"latency bounded ({self._stats.dropped['overload']} so far)")
+        return None
 
     def tracker_detections(self, parsed: ParsedDetections) -> Detections:
         """The tracker's input of a frame's detections, each with its class id (``results[0].hypothesis.class_id``)

@@ -234,6 +234,7 @@ class StmotNode(Node):
         """The source restarted (the frames before it are processed): publish what is held back, start afresh
         (the new stream's odometry, which may have come first, is kept)."""
         self._pipeline.reset()
+        self._inputs.reset()
         self._calibration.restart(stamp_ns, TIME_JUMP_BACK_NS / NS_PER_S)
         self._publisher.reset()
         self.stats.resets += 1

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from msg_adapters.cdr import Detection2DArrayEncoder
-from msg_adapters.cdr_reader import compressed_image_from_cdr, detection_rows_from_cdr, image_from_cdr
+from msg_adapters.cdr_reader import (compressed_image_from_cdr, detection_rows_from_cdr, header_stamp_ns,
+                                     image_from_cdr)
 from msg_adapters.errors import AdapterError
 from msg_adapters.factory import RosbagsFactory
 from msg_adapters.images import COMPRESSED_IMAGE as COMPRESSED
@@ -239,3 +240,10 @@ def test_each_detection_keeps_its_own_class_id() -> None:
     with pytest.raises(AdapterError, match=r"detections\[1\]\.results\[0\]\.hypothesis\.class_id at byte \d+ of "
                                            r"\d+: contains NUL"):
         detection_rows_from_cdr(bytes(store.serialize_cdr(msg, DETECTION_ARRAY)))
+
+
+def test_header_stamp_ns_reads_the_stamp_alone() -> None:
+    raw = Detection2DArrayEncoder("cam", "car").encode(1_700_000_000_040_000_001, [[1.0, 2.0, 3.0, 4.0]], [0.5])
+    assert header_stamp_ns(raw) == 1_700_000_000_040_000_001
+    assert header_stamp_ns(bytes(raw[:12])) == 1_700_000_000_040_000_001  # the rest is not read
+    assert header_stamp_ns(bytes(raw[:11])) is None and header_stamp_ns(b"not even read") is None

@@ -138,3 +138,30 @@ def test_each_detection_keeps_its_class_id_as_its_label() -> None:
     _, parsed = reader.detections(enc.encode(STAMP, np.zeros((0, 4)), []))  # type: ignore[misc]
     empty = reader.tracker_detections(parsed)
     assert len(empty) == 0 and empty.labels is not None and empty.labels.shape == (0,)
+
+
+def test_the_detections_of_an_image_let_go_for_overload_go_with_it() -> None:
+    """The image waited 0.6 s (let go), its detections 0.1 s (a frame ended between the two arrivals): the frame
+    is dropped whole, counted once, so no half of it is left unpaired; the next frame passes; an image let go whose
+    detections never come is forgotten once a later frame's detections come, and at a restart."""
+    stats, logger, clock = NodeStats(), FakeLogger(), FakeClock()
+    reader = InputReader(stats, ThrottledLog(logger, clock=clock), clock, NodeSettings(max_queue_delay=0.5))
+    enc = Detection2DArrayEncoder("cam", "car")
+
+    def image(stamp: int) -> bytes:
+        return b"".join(bytes(p) for p in bgr8_image_cdr(stamp, "cam", np.zeros((4, 4, 3), np.uint8)))
+
+    assert reader.image(image(STAMP), "raw", queued_s=0.6) is None
+    assert reader.detections(enc.encode(STAMP, [[1.0, 2.0, 3.0, 4.0]], [0.5]), queued_s=0.1) is None
+    assert stats.dropped == {"overload": 1} and len(stats.rates["detections"]._times) == 1
+    assert logger.lines["warning"][-1].startswith("overloaded: a frame waited 0.60 s for the node")
+    later = STAMP + 40_000_000
+    assert reader.image(image(later), "raw") is not None
+    assert reader.detections(enc.encode(later, [[1.0, 2.0, 3.0, 4.0]], [0.5])) is not None
+    assert reader.image(image(STAMP), "raw", queued_s=0.6) is None  # its detections are lost
+    assert reader.detections(enc.encode(later, [[1.0, 2.0, 3.0, 4.0]], [0.5])) is not None  # a later frame's
+    assert reader.detections(enc.encode(STAMP, [[1.0, 2.0, 3.0, 4.0]], [0.5])) is not None  # forgotten
+    assert reader.image(image(later), "raw", queued_s=0.6) is None
+    reader.reset()
+    assert reader.detections(enc.encode(later, [[1.0, 2.0, 3.0, 4.0]], [0.5])) is not None
+    assert stats.dropped == {"overload": 1}
