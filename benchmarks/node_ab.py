@@ -22,6 +22,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from benchmarks.node_latency import node_args  # noqa: E402
 from stmot_ros.cli import default_mot15  # noqa: E402
 from test.node.harness import node_process  # noqa: E402
 from test.ros_env import claim_domain  # noqa: E402
@@ -42,8 +43,7 @@ def main() -> int:
     seq = (args.mot15 or default_mot15()) / "TUD-Stadtmitte"
     cli = [sys.executable, "-m", "stmot_ros.cli"]
     topic = "/camera/image_raw/compressed" if args.transport == "compressed" else "/camera/image_raw"
-    node_args = ["-p", "preset:=default", "-p", "reliable:=true", "-p", "calibrate:=false",
-                 "-p", f"image_transport:={args.transport}"]
+    ros_args = node_args(args.transport)  # the nodes of node_latency.py
     fps: dict[str, list[float]] = {"A": [], "B": []}
     with tempfile.TemporaryDirectory(prefix="stmot-node-ab-") as tmp:
         work = Path(tmp)
@@ -60,8 +60,8 @@ def main() -> int:
                                        cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
                 print(f"node {name}: {Path(where).parent.parent}", flush=True)
             node = [sys.executable, "-m", "stmot_ros.node.node"]
-            with node_process(ca, node_args, work / "a.log", command=node, env=envs["A"]), \
-                    node_process(cb, node_args, work / "b.log", command=node, env=envs["B"]):
+            with node_process(ca, ros_args, work / "a.log", command=node, env=envs["A"]), \
+                    node_process(cb, ros_args, work / "b.log", command=node, env=envs["B"]):
                 for k in range(args.rounds):
                     for name in ("A", "B") if k % 2 == 0 else ("B", "A"):
                         summary = work / f"summary-{name}-{k}.json"
