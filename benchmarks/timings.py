@@ -1,13 +1,16 @@
 """Timings of single parts, printed and never asserted (tests assert no timings: the machine is shared).
 
-    .venv/bin/python benchmarks/timings.py [flow] [synth] [parse] [eval] [--mot15 DIR] [--repeats N]
+    .venv/bin/python benchmarks/timings.py [flow] [camera] [synth] [parse] [eval] [--mot15 DIR] [--repeats N]
 
-With no part named, all four run. Each prints one table; figures are medians (or the best, for ``parse``)
+With no part named, all five run. Each prints one table; figures are medians (or the best, for ``parse``)
 of ``--repeats`` runs:
 
 * ``flow``: the temporal feature's work per frame on frames 1 -> 2 of TUD-Campus and ADL-Rundle-6: grey +
   downscale to 160 px width, 20 Horn-Schunck iterations warm-started from the previous flow, the HOF
   integral tables and the histograms of 20 random boxes (ms per frame, median of 30 frames per repeat);
+* ``camera``: the camera motion from the images per frame (``image_motion_compensation``: grey + downscale to
+  320 px width, corners, Lucas-Kanade flow, the RANSAC fit) on the first 60 frames of TUD-Stadtmitte and
+  ADL-Rundle-6, no detections masked (ms per frame, median over the frames, then over the repeats);
 * ``synth``: ``stmot synth`` throughput for 3 s of the default preset at 1280x720 and 640x360 with images and
   at 1280x720 without (frames/s of wall time, start-up included);
 * ``parse``: reading det.txt and gt.txt of the three shared MOT15 sequences (ms, best of the repeats);
@@ -68,6 +71,27 @@ def flow(mot15: Path, repeats: int) -> list[list[object]]:
     return rows
 
 
+def camera(mot15: Path, repeats: int) -> list[list[object]]:
+    """Rows (sequence, size, median ms per frame) of the camera-motion estimate."""
+    from stmot_ros.core.camera_motion import ImageMotion
+    from stmot_ros.core.config import TrackerConfig
+
+    rows: list[list[object]] = []
+    for seq in ("TUD-Stadtmitte", "ADL-Rundle-6"):
+        frames = [_frame(mot15, seq, k) for k in range(1, 61)]
+        medians = []
+        for _ in range(repeats):
+            motion, times = ImageMotion(TrackerConfig().image_motion_width), []
+            for img in frames:
+                t0 = time.perf_counter()
+                motion.estimate(img, np.zeros((0, 4)))
+                times.append(time.perf_counter() - t0)
+            medians.append(statistics.median(times[1:]))  # the first frame has nothing to compare with
+        h, w = frames[0].shape[:2]
+        rows.append([seq, f"{w}x{h}", 1000.0 * statistics.median(medians)])
+    return rows
+
+
 def synth(repeats: int) -> list[list[object]]:
     """Rows (size, images, median frames/s) of the generator on 3 s of the default preset."""
     from stmot_ros.synth import generate, preset
@@ -117,13 +141,14 @@ def evaluation(mot15: Path, repeats: int) -> list[list[object]]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("parts", nargs="*", metavar="PART", help="flow, synth, parse, eval (default: all)")
+    ap.add_argument("parts", nargs="*", metavar="PART", help="flow, camera, synth, parse, eval (default: all)")
     ap.add_argument("--mot15", type=Path, help="MOT15 folder (default: STMOT_MOT15 or ../shared/mot15)")
     ap.add_argument("--repeats", type=int, default=3, help="runs per figure")
     args = ap.parse_args(argv)
     mot15 = args.mot15 or default_mot15()
     reports: dict[str, tuple[list[str], Callable[[], list[list[object]]]]] = {
         "flow": (["sequence", "size", "ms/frame"], lambda: flow(mot15, args.repeats)),
+        "camera": (["sequence", "size", "ms/frame"], lambda: camera(mot15, args.repeats)),
         "synth": (["size", "images", "frames/s"], lambda: synth(args.repeats)),
         "parse": (["files", "rows", "ms (best)"], lambda: parse(mot15, args.repeats)),
         "eval": (["scored", "gt rows", "ms"], lambda: evaluation(mot15, args.repeats)),

@@ -78,6 +78,10 @@ stmot_node:
     # ego_motion_translation: true
     # Place a labelled detection by its box height and its class's known size (height, and the footprint's centre; stmot_ros.core.ground_position.KITTI_SIZE_PRIORS) where the class has one, instead of by the box foot alone (eqs. 2-3): on KITTI the median distance error of cars within 40 m falls from 13 % to 5 % (docs/calibration.md).
     # size_priors: false
+    # Where the odometry gives no motion (no camera model or ego pose, or a pose that did not change): estimate the camera's motion between frames from the images (corners outside the detections followed by optical flow, a similarity fitted) and move the predicted boxes by it. Uses the images only when an image feature (spatial or temporal) has them read.
+    # image_motion_compensation: true
+    # Width (pixels) of the grey image the camera motion is estimated on.
+    # image_motion_width: 320
     # Largest world displacement (m) between a track's last position inside the safe distance and a detection outside it for the track to end there.
     # exit_gate: 3.0
     # Kalman process/initial std of position and size, as a fraction of box height.

@@ -14,14 +14,15 @@ from stmot_ros.evaluation import evaluate
 from stmot_ros.mot15 import MOTSequence, read_mot_file
 from stmot_ros.runner import track_sequence
 
-# measured 2026-12-17 (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
+# measured 2026-12-17, with the camera motion from the images
+# (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
 # (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
     ("default", "TUD-Campus"): (52.9, 64.0, 43.1),
-    ("default", "TUD-Stadtmitte"): (60.6, 74.4, 46.3),
-    ("default", "ADL-Rundle-6"): (38.5, 47.7, 34.3),
+    ("default", "TUD-Stadtmitte"): (60.4, 74.3, 46.2),
+    ("default", "ADL-Rundle-6"): (38.7, 48.2, 34.5),
     ("near-online", "TUD-Campus"): (54.3, 65.1, 45.2),
-    ("near-online", "TUD-Stadtmitte"): (64.9, 77.4, 49.1),
+    ("near-online", "TUD-Stadtmitte"): (64.7, 77.3, 49.0),
 }
 MARGIN = 1.5
 

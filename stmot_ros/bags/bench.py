@@ -75,7 +75,9 @@ class ConvertBench:
         return out
 
 
-def _copy_images(seq: MOTSequence, dst: Path) -> tuple[float, int]:
+def copy_images(seq: MOTSequence, dst: Path) -> tuple[float, int]:
+    """Wall seconds to ``shutil.copy`` every image of ``seq`` into the new folder ``dst`` (removed after), and
+    the bytes copied."""
     dst.mkdir()
     paths = [seq.image_path(k) for k in seq.frames()]
     t = time.perf_counter()
@@ -99,7 +101,7 @@ def bench_convert(path: Path | str, *, rounds: int = 5, raw: bool = True, workdi
     moved: dict[str, tuple[int, int, int]] = {}
     try:
         for r in range(rounds + 1):
-            seconds, size = _copy_images(seq, base / f"copy-{r}")
+            seconds, size = copy_images(seq, base / f"copy-{r}")
             moved["copy"] = (len(seq.frames()), size, size)
             if r:
                 times["copy"].append(seconds)

@@ -58,6 +58,8 @@ class TrackerConfig:
     ego_motion_compensation: bool = True
     ego_motion_translation: bool = True
     size_priors: bool = False
+    image_motion_compensation: bool = True
+    image_motion_width: int = 320
     exit_gate: float = 3.0
     # 3. Kalman filter (constant velocity on centre x, y, width, height; noise relative to box height)
     std_position: float = 0.02
@@ -166,6 +168,13 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
+    "image_motion_compensation": FieldSpec("Where the odometry gives no motion (no camera model or ego pose, or "
+                                           "a pose that did not change): estimate the camera's motion between "
+                                           "frames from the images (corners outside the detections followed by "
+                                           "optical flow, a similarity fitted) and move the predicted boxes by "
+                                           "it. Uses the images only when an image feature (spatial or temporal) "
+                                           "has them read."),
+    "image_motion_width": FieldSpec("Width (pixels) of the grey image the camera motion is estimated on.", 32, 4096),
     "exit_gate": FieldSpec("Largest world displacement (m) between a track's last position inside the safe "
                            "distance and a detection outside it for the track to end there.", 0.0, 1000.0),
     "ego_motion_compensation": FieldSpec(
@@ -252,9 +261,10 @@ FIELD_SPECS: dict[str, FieldSpec] = {
 ASSOCIATION_RULES = ("gate", "paper")
 """The readings of match_threshold (see its FieldSpec)."""
 
-CLASS_WIDE = frozenset({"class_overrides", "class_nms_iou", "output_lag", "spatial", "temporal"})
-"""Fields a class cannot override: one output lag per stream, whether images are read at all, and the
-cross-class suppression, which compares the classes."""
+CLASS_WIDE = frozenset({"class_overrides", "class_nms_iou", "output_lag", "spatial", "temporal",
+                        "image_motion_compensation", "image_motion_width"})
+"""Fields a class cannot override: one output lag per stream, whether images are read at all, the camera's
+motion estimated from them (one camera), and the cross-class suppression, which compares the classes."""
 
 
 def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
@@ -391,13 +401,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         # Kalman search circle, one colour histogram per box weighted fully by ILDA, HOF, the fused spatial and
         # temporal similarity, one Hungarian pass whose threshold decides whether the models are updated.
         # None of the additions: no motion (IoU) term, second pass, adaptive thresholds, colour rescaling,
-        # stripes, early confirmation, report gating or ego-motion compensation. What the paper leaves open
-        # (histogram bins, Kalman noise, threshold, track birth and death) keeps the values below.
+        # stripes, early confirmation, report gating, ego- or camera-motion compensation. What the paper leaves
+        # open (histogram bins, Kalman noise, threshold, track birth and death) keeps the values below.
         "min_confidence": 20.0,
         "adaptive_confidence": False,
         "nms_iou": 0.35,
         "ego_motion_compensation": False,
         "ego_motion_translation": False,
+        "image_motion_compensation": False,
         "std_position": 0.02,
         "std_velocity": 0.004,
         "std_measurement": 0.15,

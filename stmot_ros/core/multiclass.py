@@ -17,7 +17,9 @@ Ids: each (class, tracker id) pair gets the next free id the first time it is se
 the tracker's order, and keeps it while the track lives.
 
 Every tracker runs the whole frame loop, so with image features on the image work (colour histograms of its own
-detections, and the optical flow of the whole image) is done once per class present in the stream.
+detections, and the optical flow of the whole image) is done once per class present in the stream; the camera's
+motion from the images (``image_motion_compensation``) is estimated once per frame here, with every class's
+detections kept out of it, and given to each class's tracker.
 """
 from __future__ import annotations
 
@@ -27,10 +29,12 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from stmot_ros.core.calibration import EgoPose
+from stmot_ros.core.camera_motion import CameraMotion, ImageMotion
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, cross_class_keep, valid_mask
 from stmot_ros.core.track import Track, TrackExit, TrackOutput, TrackSnapshot
-from stmot_ros.core.tracker import STAGES, FrameInput, Tracker
+from stmot_ros.core.tracker import STAGES, FrameInput, Tracker, camera_motion_of
 
 __all__ = ["MultiClassTracker", "split_by_label"]
 
@@ -64,6 +68,8 @@ class MultiClassTracker:
             for s in STAGES:
                 self._spent[s] += tracker.stage_seconds[s]
         self._trackers = {}
+        self._camera_motion = ImageMotion(self.config.image_motion_width)
+        self._prev_pose: EgoPose | None = None  # the last frame's ego pose (with a camera model), for the above
         self._ids: dict[tuple[str | None, int], int] = {}
         self._next_id = 1
         self.frame_count = 0
@@ -73,6 +79,8 @@ class MultiClassTracker:
     def reconfigure(self, config: TrackerConfig) -> None:
         """Switch every class's tracker to ``config`` (its class's overrides applied); see
         :meth:`Tracker.reconfigure`."""
+        if config.image_motion_width != self.config.image_motion_width:
+            self._camera_motion = ImageMotion(config.image_motion_width)
         self.config = config
         for label, tracker in self._trackers.items():
             tracker.reconfigure(config.for_class(label))
@@ -100,6 +108,13 @@ class MultiClassTracker:
             t0 = time.perf_counter()
             groups = self._suppress_across_classes(frame.detections, groups)
             self._spent["clean"] += time.perf_counter() - t0  # part of the detection clean-up
+        t0 = time.perf_counter()  # once for every class: one camera
+        before = self._prev_pose
+        self._prev_pose = frame.ego_pose if frame.camera is not None else None  # as each class's tracker keeps it
+        motion = camera_motion_of(self.config, frame, self._camera_motion, before)
+        # given to every class's tracker, None as "no motion": none of them estimates one of its own
+        frame = dataclasses.replace(frame, camera_motion=motion or CameraMotion(None))
+        self._spent["predict"] += time.perf_counter() - t0
         outputs: list[TrackOutput] = []
         self.exits, self.last_snapshots = [], []
         for label, tracker in self._trackers.items():

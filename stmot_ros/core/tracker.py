@@ -9,6 +9,9 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
 * a second association pass (ByteTrack-style): detections between the low and high score thresholds (or below
   a fixed ``high_confidence``) can only extend unmatched confirmed tracks, by IoU;
 * adaptive score thresholds from running quantiles of the stream's scores (detection module);
+* camera-motion compensation from the images (``image_motion_compensation``) where the odometry does not give
+  the motion (no camera model or ego pose, or a pose that did not change): the predicted boxes moved by the
+  camera's motion between frames (:mod:`camera_motion`);
 * ``box_width_scale``: detection boxes narrowed (or widened) about their centres before NMS, for a detector whose
   boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
@@ -31,6 +34,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from stmot_ros.core import camera_motion
 from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms, cosine_similarity
 from stmot_ros.core.association import Assignment, assign, fuse
@@ -56,13 +60,17 @@ class FrameInput:
     ``detections``: boxes tlwh pixels + scores. ``image``: BGR uint8 (H, W, 3), needed by the spatial and
     temporal features (without it they are skipped for this frame). ``camera`` and ``ego_pose``: when both are
     given, detections are placed in the world (eqs. 2-3) and those beyond ``safe_distance`` eliminated; when
-    either is missing that step is skipped.
+    either is missing that step is skipped. ``camera_motion``: the camera's motion since the last frame as a
+    caller estimated it from the images (:class:`~stmot_ros.core.multiclass.MultiClassTracker` does it once for
+    its classes), applied as given; None lets the tracker estimate it itself when ``image_motion_compensation``
+    asks for it (:func:`camera_motion_of`).
     """
 
     detections: Detections
     image: np.ndarray | None = None
     camera: CameraModel | None = None
     ego_pose: EgoPose | None = None
+    camera_motion: camera_motion.CameraMotion | None = None
 
 
 @dataclass
@@ -129,6 +137,8 @@ class Tracker:
                   "ilda_regularization", "score_window", "flow_width", "feature_history", "hof_bins")
         if any(getattr(old, k) != getattr(config, k) for k in layout):
             self.reset()
+        elif old.image_motion_width != config.image_motion_width:
+            self._camera_motion = camera_motion.ImageMotion(config.image_motion_width)
 
     def reset(self) -> None:
         """Forget every track and all stream statistics (e.g. when time jumps backwards)."""
@@ -141,6 +151,7 @@ class Tracker:
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
         self._prev_pose: EgoPose | None = None
+        self._camera_motion = camera_motion.ImageMotion(cfg.image_motion_width)
         self._pose: EgoPose | None = None
         self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
         self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
@@ -159,7 +170,9 @@ class Tracker:
             dets, high = self._clean(frame.detections)
             dets, high, world, foot = self._calibrate(dets, high, frame)
         with self._timed("predict"):
-            pred = self._predict(self._ego_motion(frame))
+            before = self._prev_pose
+            ego = self._ego_motion(frame)
+            pred = self._predict(self._image_motion(frame, before) or ego)
         with self._timed("flow"):
             flow = self._flow(frame.image)
         with self._timed("features"):
@@ -250,6 +263,16 @@ class Tracker:
         world = np.array([t.foot_xy if t.foot_xy is not None else (np.nan, np.nan) for t in self.tracks],
                          dtype=np.float64).reshape(-1, 2)
         return lambda mean: compensate(mean, world, cam, before, now)
+
+    def _image_motion(self, frame: FrameInput, before: EgoPose | None) -> Callable[[np.ndarray], np.ndarray] | None:
+        """Where the odometry tells nothing of the camera's motion since the last frame (pose ``before``): the
+        camera's motion from the images (beyond the paper; see :func:`camera_motion_of`), as a function of the
+        predicted means; None when off, for a frame without image, or when no estimate could be made."""
+        motion = camera_motion_of(self.config, frame, self._camera_motion, before)
+        transform = None if motion is None else motion.transform
+        if transform is None:
+            return None
+        return lambda mean: camera_motion.apply(mean, transform)
 
     def _predict(self, ego: Callable[[np.ndarray], np.ndarray] | None = None) -> _Predicted:
         if not self.tracks:
@@ -490,6 +513,27 @@ class Tracker:
     def live_tracks(self) -> Iterator[Track]:
         """Tracks not yet removed (tentative and confirmed)."""
         return iter(self.tracks)
+
+
+def camera_motion_of(config: TrackerConfig, frame: FrameInput, estimator: camera_motion.ImageMotion,
+                     before: EgoPose | None) -> camera_motion.CameraMotion | None:
+    """The camera's motion since the last frame: ``frame.camera_motion`` when a caller gave it, else estimated
+    by ``estimator`` when compensation is on, an image feature has the images read (spatial or temporal: the
+    offline runner reads no images otherwise, and the node must track as it does), the frame has an image, and
+    the odometry does not give the motion: no camera model or ego pose, or an ego pose exactly that of the last
+    frame (``before``; a standing vehicle, or the placeholder odometry `stmot convert` writes for a
+    MOTChallenge sequence, which has none). Otherwise None, and the estimator forgets its image, which would not
+    be the one before the next frame it sees."""
+    if frame.camera_motion is not None:
+        return frame.camera_motion
+    pose = frame.ego_pose
+    moved = frame.camera is not None and pose is not None and before is not None and \
+        (before.x, before.y, before.yaw) != (pose.x, pose.y, pose.yaw)
+    if not (config.image_motion_compensation and (config.spatial or config.temporal) and frame.image is not None
+            and not moved):
+        estimator.reset()
+        return None
+    return camera_motion.CameraMotion(estimator.estimate(frame.image, frame.detections.boxes))
 
 
 class _StageTimer:

@@ -112,3 +112,29 @@ def test_a_reconfigure_that_resets_a_class_never_reuses_an_id() -> None:
     assert [o.track_id for o in tracker.step(_frame([[100, 10, 20, 40]], ["car"]))] == [1]
     tracker.reconfigure(CFG.replace(class_overrides={"car": {"score_window": 501}}))  # a layout change: reset
     assert [o.track_id for o in tracker.step(_frame([[600, 10, 20, 40]], ["car"]))] == [2]
+
+
+@pytest.mark.parametrize("calibrated", [False, True])
+def test_the_camera_motion_is_estimated_once_per_frame_for_every_class(calibrated: bool, monkeypatch) -> None:
+    """Two classes on an image: one estimate per frame, masked by both classes' boxes, and each class's tracker
+    is given it instead of estimating its own; with a camera model and a moving ego pose only the first frame
+    (whose motion the odometry does not give yet) is looked at."""
+    from stmot_ros.core import camera_motion
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    calls: list[int] = []
+    real = camera_motion.ImageMotion.estimate
+
+    def counted(self, image, boxes):
+        calls.append(len(boxes))
+        return real(self, image, boxes)
+
+    monkeypatch.setattr(camera_motion.ImageMotion, "estimate", counted)
+    mct = MultiClassTracker(preset("default").replace(adaptive_confidence=False))
+    image = np.random.default_rng(0).integers(0, 255, (120, 160, 3), dtype=np.uint8)
+    camera = CameraModel(fx=100.0, fy=100.0, cx=80.0, cy=60.0, width=160, height=120, mount_height=1.5,
+                         pitch=0.0) if calibrated else None
+    for k in range(3):
+        f = _frame([[10.0 + k, 10.0, 20.0, 40.0], [80.0, 20.0, 30.0, 20.0]], ["pedestrian", "car"])
+        mct.step(FrameInput(f.detections, image, camera, EgoPose(t=float(k), x=float(k), y=0.0, yaw=0.0)
+                            if calibrated else None))
+    assert calls == ([2] if calibrated else [2, 2, 2])

@@ -339,3 +339,75 @@ def test_the_learning_keeps_the_order_matched_solve_spawned_retired(learn_at_onc
             assert calls == []
             tracker.learn()
     assert calls == [("update", 1), ("solve",), ("update", 3), ("remove", 2)]
+
+
+@pytest.mark.parametrize("compensate", [False, True])
+def test_image_motion_keeps_a_track_through_a_pan_its_detections_missed(compensate: bool) -> None:
+    """A standing object seen by a camera that stands for 12 frames, then pans while the object is not
+    detected (its image moves 15 px a frame for 4 frames) and stops: the object is found again 60 px from
+    where it was, which its predicted box (standing) does not overlap. Moving the prediction by the camera's
+    motion from the images keeps its id; without, a new track starts. The colour term is on (the images are
+    read for it) but too light to match alone; no calibration."""
+    import cv2
+    rng = np.random.default_rng(3)
+    world = cv2.resize(rng.integers(0, 255, (H // 8, (W + 200) // 8, 3), dtype=np.uint8), (W + 200, H),
+                       interpolation=cv2.INTER_CUBIC)
+    cfg = preset("default").replace(adaptive_confidence=False, weight_spatial=0.05, fast_confirm_quantile=1.0,
+                                    min_hits=2, report_detection_box=True, image_motion_compensation=compensate)
+    tracker = Tracker(cfg)
+    pan = [0] * 12 + [15, 30, 45, 60] + [60] * 4  # how far the camera has turned: the image moves by it
+    seen = [True] * 12 + [False] * 4 + [True] * 4
+    ids = []
+    for offset, visible in zip(pan, seen):
+        image = np.ascontiguousarray(world[:, 100 - offset:100 - offset + W])
+        x = 200.0 + offset  # the object's box in this image
+        boxes = np.array([[x, 80.0, BOX_W, BOX_H]]) if visible else np.zeros((0, 4))
+        outs = tracker.step(FrameInput(Detections(boxes, np.full(len(boxes), 50.0)), image))
+        ids.append(outs[0].track_id if outs and visible else None)
+    assert ids[11] is not None and ids[-1] is not None
+    assert (ids[-1] == ids[11]) is compensate
+
+
+def test_the_camera_motion_is_not_estimated_without_an_image_feature_and_forgets_a_skipped_frame() -> None:
+    """With spatial and temporal off the images are not read offline, so the camera motion is not estimated
+    from an image the node happens to have; a frame it is not estimated for (here: the odometry moved) drops
+    the image it kept, so that the next estimate does not compare with a frame from long before."""
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    image = np.random.default_rng(0).integers(0, 255, (H, W, 3), dtype=np.uint8)
+    none = Tracker(preset("default").replace(spatial=False, temporal=False))
+    none.step(FrameInput(Detections.empty(), image))
+    assert none._camera_motion._prev is None
+    tracker = Tracker(preset("default"))
+    cam = CameraModel.from_fov(W, H, 90.0, mount_height=1.5, pitch=0.0)
+    tracker.step(FrameInput(Detections.empty(), image, cam, EgoPose(0.0, 0.0, 0.0, 0.0)))
+    assert tracker._camera_motion._prev is not None  # the first pose: the odometry gives no motion yet
+    tracker.step(FrameInput(Detections.empty(), image, cam, EgoPose(0.1, 1.0, 0.0, 0.0)))
+    assert tracker._camera_motion._prev is None  # the vehicle moved: the odometry's compensation decides
+    tracker.step(FrameInput(Detections.empty(), image))
+    tracker.reset()
+    assert tracker._camera_motion._prev is None
+
+
+def test_an_odometry_that_stands_still_leaves_the_camera_motion_to_the_images() -> None:
+    """The placeholder odometry of a converted MOTChallenge bag (the same pose every frame) says nothing of a
+    camera that moves: the pan is followed from the images as without calibration, with the same boxes."""
+    import cv2
+
+    from stmot_ros.core.calibration import CameraModel, EgoPose
+    rng = np.random.default_rng(3)
+    world = cv2.resize(rng.integers(0, 255, (H // 8, (W + 200) // 8, 3), dtype=np.uint8), (W + 200, H),
+                       interpolation=cv2.INTER_CUBIC)
+    cfg = preset("default").replace(adaptive_confidence=False, fast_confirm_quantile=1.0, min_hits=2)
+    cam = CameraModel.from_fov(W, H, 60.0, mount_height=1.5, pitch=0.0)
+    outputs = []
+    for calibrated in (False, True):
+        tracker, boxes_out = Tracker(cfg), []
+        for k, offset in enumerate([0] * 5 + [10, 20, 30, 40]):
+            image = np.ascontiguousarray(world[:, 100 - offset:100 - offset + W])
+            dets = Detections(np.array([[200.0 + offset, 80.0, BOX_W, BOX_H]]), np.array([50.0]))
+            pose = EgoPose(k * 0.1, 0.0, 0.0, 0.0) if calibrated else None
+            outs = tracker.step(FrameInput(dets, image, cam if calibrated else None, pose))
+            boxes_out.append([o.box.tolist() for o in outs])
+        outputs.append(boxes_out)
+    assert outputs[0] == outputs[1]
+    assert outputs[0][-1] and outputs[0][-1][0][0] == pytest.approx(240.0, abs=3.0)
