@@ -30,9 +30,8 @@ from benchmarks.peers_kitti import default_kitti  # noqa: E402
 from stmot_ros.core.detection import iou_matrix, scale_widths  # noqa: E402
 from stmot_ros.kitti.dataset import KittiSequence, find_kitti_sequences  # noqa: E402
 from stmot_ros.kitti.evaluate import evaluate_kitti  # noqa: E402
-from stmot_ros.kitti.results import KittiTracks  # noqa: E402
+from stmot_ros.kitti.results import RESULT_TYPES, KittiTracks  # noqa: E402
 
-LABEL_TYPES = {"car": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 BANDS = ((0.0, 15.0), (15.0, 30.0), (30.0, np.inf))
 MIN_IOU = 0.3
 
@@ -41,7 +40,7 @@ def matched_pairs(seq: KittiSequence, cls: str, min_score: float) -> list[tuple[
     """(detection box, label box, label's forward distance z) of each one-to-one match in ``seq`` (tlwh px)."""
     assert seq.labels is not None and seq.detections is not None
     lab = seq.labels
-    clean = (lab.types == LABEL_TYPES[cls]) & (lab.occluded <= 1) & (lab.truncated < 0.3)
+    clean = (lab.types == RESULT_TYPES[cls]) & (lab.occluded <= 1) & (lab.truncated < 0.3)
     pairs = []
     for frame, dets in enumerate(seq.detections):
         rows = np.flatnonzero(clean & (lab.frames == frame))
@@ -85,7 +84,7 @@ def detections_only(seqs: list[KittiSequence], scales: dict[str, float]) -> dict
 
 def run(args: argparse.Namespace) -> int:
     seqs = find_kitti_sequences(args.kitti or default_kitti())
-    for cls in LABEL_TYPES:
+    for cls in RESULT_TYPES:
         pairs = [p for s in seqs for p in matched_pairs(s, cls, args.min_score)]
         if not pairs:
             print(f"{cls}: no matched pairs")

@@ -112,8 +112,9 @@ class MultiClassTracker:
         before = self._prev_pose
         self._prev_pose = frame.ego_pose if frame.camera is not None else None  # as each class's tracker keeps it
         motion = camera_motion_of(self.config, frame, self._camera_motion, before)
-        # given to every class's tracker, None as "no motion": none of them estimates one of its own
-        frame = dataclasses.replace(frame, camera_motion=motion or CameraMotion(None))
+        if self.config.image_motion_compensation:  # off, no class's tracker estimates one either (class-wide)
+            # given to every class's tracker, None as "no motion": none of them estimates one of its own
+            frame = dataclasses.replace(frame, camera_motion=motion or CameraMotion(None))
         self._spent["predict"] += time.perf_counter() - t0
         outputs: list[TrackOutput] = []
         self.exits, self.last_snapshots = [], []
