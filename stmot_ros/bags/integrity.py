@@ -3,16 +3,25 @@ every chunk's CRC checked.
 
 An MCAP file is ``magic, Header, data records (chunks, message indexes, metadata...), DataEnd, summary
 section, Footer, magic``. The records are parsed with the ``mcap`` package's record classes
-(:mod:`mcap.records`) and chunks are opened and CRC-checked with its :func:`mcap.stream_reader.breakup_chunk`;
-this module walks the records itself only to know the byte offset of each one, and checks every record's
-length against the file size before reading it (so a corrupted length cannot ask for gigabytes: the
+(:mod:`mcap.records`) and chunks are decompressed and CRC-checked with its
+:func:`mcap.stream_reader.get_chunk_data_stream`; this module walks the records itself only to know the byte
+offset of each one, and checks every record's length against the file size before reading it (so a corrupted length cannot ask for gigabytes: the
 ``MemoryError`` a damaged summary gave the ``mcap`` reader). What is checked:
 
 * the magic at both ends, each record's length (within the file) and layout (it parses);
 * every chunk's CRC of its uncompressed data (a chunk whose CRC is 0 was written without one and is counted
-  in :attr:`Scan.chunks_without_crc`), and the records inside it; the message indexes after a chunk against
-  the messages in it;
+  in :attr:`Scan.chunks_without_crc`), and the records inside it;
+* the fields around the CRC-checked data, against what they describe: a chunk's records length and
+  uncompressed size against its data, each message index after a chunk (log time and offset of every entry)
+  against the messages of its channel in it, and every chunk and metadata index of the summary (offset,
+  length, times, sizes, compression, where its message indexes are) against the record it points to;
 * the data section CRC (``DataEnd``) and the summary section CRC (``Footer``) when they are not 0.
+
+The cross-checks matter for files without a data section CRC (:mod:`stmot_ros.bags.writer` writes none, nor
+does rosbag2's MCAP plugin by default): in a file with chunk CRCs, such as ours, a flipped bit then goes
+unnoticed only inside the strings of the Header and Metadata records, which nothing else describes. (rosbag2
+Jazzy's plugin leaves the chunk CRCs out as well by default; in its files a change inside a chunk can only be
+seen when it breaks the records' layout.)
 
 Every problem is a :class:`Damage` (a :class:`~stmot_ros.bags.errors.BagError`) whose one-line message names
 the file and the byte offset of the record that is wrong (for a file cut off mid-write: the offset where it
@@ -50,7 +59,7 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError, get_chunk_data_stream
 
 from stmot_ros.bags.errors import BagError
 
@@ -66,6 +75,7 @@ _RECORDS: dict[int, Any] = {
     Opcode.STATISTICS: Statistics, Opcode.METADATA: Metadata, Opcode.METADATA_INDEX: MetadataIndex,
     Opcode.SUMMARY_OFFSET: SummaryOffset, Opcode.DATA_END: DataEnd,
 }
+_IN_CHUNK: dict[int, Any] = {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.MESSAGE: Message}
 
 
 class Damage(BagError):
@@ -244,6 +254,7 @@ class Scan:
     size: int
     damage: Damage | None = None          # the first problem found
     skipped: list[Damage] = field(default_factory=list)  # bad chunks passed over (``keep_going``)
+    mended: list[Damage] = field(default_factory=list)   # chunks whose own fields were wrong, records taken
     stopped: Damage | None = None         # what ended the scan before the footer (truncation, bad framing)
     header: Header | None = None
     footer: Footer | None = None
@@ -279,7 +290,9 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
     """Read every record of the MCAP file ``path`` and check it (see the module doc); stops at the first
     damage and records it in :attr:`Scan.damage` rather than raising (except for a file that cannot be
     opened or has no MCAP magic). With ``keep_going``, a chunk whose CRC or contents are bad is passed over
-    (listed in :attr:`Scan.skipped`) when the records around it are intact. ``on_message`` receives (schema,
+    (listed in :attr:`Scan.skipped`) when the records around it are intact, and one whose own fields (records
+    length, uncompressed size) are wrong around whole records is read and listed in :attr:`Scan.mended`; a
+    summary that disagrees with the data is then only recorded in :attr:`Scan.damage`. ``on_message`` receives (schema,
     channel, message) of every message of the whole, CRC-checked chunks (and top-level messages), in file
     order."""
     path = Path(path)
@@ -287,16 +300,21 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
     result = Scan(path, size, data_end=len(MAGIC))
     crc = [zlib.crc32(MAGIC)]
     in_summary = False
-    in_chunk: dict[int, list[int]] | None = None  # the last whole chunk: channel id -> its log times
+    in_chunk: dict[int, list[tuple[int, int]]] | None = None  # the last whole chunk: channel -> (log time, offset)
+    seen: dict[int, _ChunkSeen] = {}  # the whole chunks by offset
+    last: _ChunkSeen | None = None    # the whole chunk the message indexes being read follow
+    metadata: dict[int, tuple[int, str]] = {}  # Metadata records: offset -> (length, name)
     with f:
         try:
             for pos, op, rec, raw in _records(f, path, size, len(MAGIC), crc=crc, lenient_indexes=keep_going):
                 result.records += 1
+                if not isinstance(rec, (MessageIndex, _Unreadable)):
+                    last = None
                 if isinstance(rec, Chunk):
                     if in_summary:
                         raise Damage(path, pos, "chunk record after the data section ended (corrupted)")
                     try:
-                        inner = _open_chunk(path, pos, rec)
+                        inner, length = _open_chunk(path, pos, rec)
                     except Damage as d:
                         if not keep_going:
                             raise
@@ -305,17 +323,24 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
                         result.skipped_bytes += len(raw)
                         inner, in_chunk = [], None
                     else:
+                        odd = _chunk_header_problem(path, pos, raw, rec, length)
+                        if odd is not None:  # the records are whole (their CRC, when written, says so)
+                            if not keep_going:
+                                raise odd
+                            result.damage = result.damage or odd
+                            result.mended.append(odd)
                         result.chunks += 1
                         result.chunk_offsets.append(pos)
                         result.chunks_without_crc += rec.uncompressed_crc == 0
                         in_chunk = {}
-                    for r in inner:
+                        last = seen[pos] = _ChunkSeen(len(raw), rec, sum(isinstance(r, Message) for _, r in inner))
+                    for at, r in inner:
                         _take(result, r, on_message, path, pos)
                         if isinstance(r, Message) and in_chunk is not None:
-                            in_chunk.setdefault(r.channel_id, []).append(r.log_time)
+                            in_chunk.setdefault(r.channel_id, []).append((r.log_time, at))
                 elif isinstance(rec, (MessageIndex, _Unreadable)):
                     bad = rec.damage if isinstance(rec, _Unreadable) else None
-                    if bad is None and in_chunk is not None and sorted(t for t, _ in rec.records) != \
+                    if bad is None and in_chunk is not None and sorted(rec.records) != \
                             sorted(in_chunk.get(rec.channel_id, [])):
                         bad = Damage(path, pos, f"message index of channel {rec.channel_id} does not match the "
                                                 f"messages of the chunk before it")
@@ -325,12 +350,16 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
                         result.damage = result.damage or bad
                         result.skipped.append(bad)
                         result.skipped_bytes += len(raw)
+                    elif last is not None:
+                        last.message_indexes[rec.channel_id] = pos
+                        last.message_index_length += len(raw)
                 elif isinstance(rec, (Schema, Channel, Message)):
                     _take(result, rec, on_message, path, pos)
                 elif isinstance(rec, Header):
                     result.header = rec
                 elif isinstance(rec, Metadata):
                     result.metadata.append(rec)
+                    metadata[pos] = (len(raw), rec.name)
                 elif isinstance(rec, DataEnd):
                     if rec.data_section_crc and rec.data_section_crc != crc[0] and not result.skipped:
                         raise Damage(path, pos, f"data section CRC mismatch (stored {rec.data_section_crc:#010x}, "
@@ -341,7 +370,12 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
                     f.seek(pos + _FOOTER_LEN)
                     if f.read(len(MAGIC)) != MAGIC:
                         raise Damage(path, pos + _FOOTER_LEN, "no closing MCAP magic after the footer")
-                    read_summary(path)  # the summary section's CRC and indexes
+                    summary = read_summary(path)  # the summary section's CRC and indexes
+                    if not (result.skipped or result.mended):  # their indexes describe what is not there
+                        bad = _index_problem(path, summary, seen, metadata)
+                        if bad is not None and not keep_going:
+                            raise bad
+                        result.damage = result.damage or bad
                 if not in_summary:
                     result.data_end = pos + len(raw)
         except Damage as d:
@@ -350,15 +384,89 @@ def scan(path: Path | str, on_message: OnMessage | None = None, *, keep_going: b
     return result
 
 
-def _open_chunk(path: Path, pos: int, chunk: Chunk) -> list[Any]:
-    """The records inside ``chunk`` (at ``pos``), its CRC checked; Damage otherwise."""
+def _open_chunk(path: Path, pos: int, chunk: Chunk) -> tuple[list[tuple[int, Any]], int]:
+    """(offset in the uncompressed data, record) of the records inside ``chunk`` (at ``pos``), and the length
+    of that data; its CRC checked
+    (``mcap``'s :func:`~mcap.stream_reader.get_chunk_data_stream` decompresses and checks it; the records are
+    read as its ``breakup_chunk`` reads them, fields added at a record's end by a newer writer skipped); Damage
+    when the chunk's records cannot be had."""
     try:
-        return breakup_chunk(chunk, validate_crc=True)
+        stream, length = get_chunk_data_stream(chunk, validate_crc=True)
     except CRCValidationError as e:
         raise Damage(path, pos, f"chunk CRC mismatch (stored {e.expected:#010x}, computed {e.actual:#010x})") \
             from None
+    except Exception as e:  # noqa: BLE001 - corrupted compressed data, unknown compression
+        raise Damage(path, pos, f"chunk data cannot be read ({type(e).__name__}: {e})") from None
+    records: list[tuple[int, Any]] = []
+    try:
+        while stream.count < length:
+            at = stream.count
+            op, size = stream.read1(), stream.read8()
+            end = at + _HEAD + size
+            cls = _IN_CHUNK.get(op)
+            if cls is not None:
+                records.append((at, cls.read(stream, size) if op == Opcode.MESSAGE else cls.read(stream)))
+            if stream.count > end:
+                raise ValueError(f"{_name(op)} record at {at} overruns its length")
+            stream.read(end - stream.count)
     except Exception as e:  # noqa: BLE001 - the records inside are malformed
         raise Damage(path, pos, f"malformed records inside the chunk ({type(e).__name__}: {e})") from None
+    return records, length
+
+
+def _chunk_header_problem(path: Path, pos: int, raw: bytes, chunk: Chunk, data_length: int) -> Damage | None:
+    """What in the chunk record's own fields (outside its CRC) disagrees with its contents: the records length
+    (a length past the record's end reads as the same, shorter data) and the uncompressed size. Its time range
+    is compared with the chunk's index in the summary instead (:func:`_index_problem`): old writers stored the
+    first and the last message's times there, which need not hold every message."""
+    declared = struct.unpack_from("<Q", raw, _HEAD + 32 + len(chunk.compression.encode()))[0]
+    if declared != len(chunk.data):
+        return Damage(path, pos, f"chunk's records length says {declared} bytes, the record holds {len(chunk.data)}")
+    if data_length != chunk.uncompressed_size:
+        return Damage(path, pos, f"chunk says {chunk.uncompressed_size} uncompressed bytes but holds {data_length}")
+    return None
+
+
+@dataclass
+class _ChunkSeen:
+    """A whole chunk as the scan found it: what its index in the summary must say."""
+
+    length: int
+    chunk: Chunk
+    messages: int
+    message_indexes: dict[int, int] = field(default_factory=dict)  # channel id -> offset of its index record
+    message_index_length: int = 0
+
+
+def _index_problem(path: Path, summary: Summary | None, seen: dict[int, _ChunkSeen],
+                   metadata: dict[int, tuple[int, str]]) -> Damage | None:
+    """Where a chunk or metadata index of the summary (CRC-checked) disagrees with the record it points to
+    (``seen``: the whole chunks by offset; ``metadata``: offset -> (length, name) of the Metadata records); None
+    when they agree. The times of a chunk without messages are not compared (writers put different
+    placeholders in the chunk and in its index)."""
+    if summary is None:
+        return None
+    for mx in summary.metadata_indexes:
+        if metadata.get(mx.offset) != (mx.length, mx.name):
+            return Damage(path, mx.offset, f"the summary indexes metadata {mx.name!r} of {mx.length} bytes here, "
+                                           f"but the record here is {metadata.get(mx.offset, 'none')}")
+    for ix in summary.chunk_indexes:
+        got = seen.get(ix.chunk_start_offset)
+        if got is None:
+            return Damage(path, ix.chunk_start_offset, "the summary indexes a chunk here, but no whole chunk starts "
+                                                       "at this offset")
+        c = got.chunk
+        found = {"chunk_length": got.length, "compression": c.compression, "compressed_size": len(c.data),
+                 "uncompressed_size": c.uncompressed_size}
+        if got.messages:
+            found |= {"message_start_time": c.message_start_time, "message_end_time": c.message_end_time}
+        if ix.message_index_offsets:
+            found |= {"message_index_offsets": got.message_indexes, "message_index_length": got.message_index_length}
+        for name, value in found.items():
+            if getattr(ix, name) != value:
+                return Damage(path, ix.chunk_start_offset, f"chunk does not match its index in the summary ({name}:"
+                                                           f" {value} in the chunk, {getattr(ix, name)} in the index)")
+    return None
 
 
 def _take(result: Scan, rec: Any, on_message: OnMessage | None, path: Path, pos: int) -> None:

@@ -27,11 +27,11 @@ from typing import Any
 
 import yaml
 from mcap.records import Channel, Message, Schema
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from mcap.writer import LIBRARY_IDENTIFIER, Writer
 
 from stmot_ros.bags.errors import BagError
 from stmot_ros.bags.integrity import Scan, read_header, scan
-from stmot_ros.bags.writer import CHUNK_BYTES, bag_metadata, write_metadata_yaml
+from stmot_ros.bags.writer import bag_metadata, mcap_writer, write_metadata_yaml
 
 __all__ = ["ReindexResult", "reindex"]
 
@@ -183,7 +183,7 @@ def reindex(bag: Path | str, out: Path | str | None = None) -> ReindexResult:
         work.mkdir(parents=True)
         new_file = work / mcap_name
         with new_file.open("xb") as f:
-            writer = Writer(f, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE, enable_data_crcs=True)
+            writer = mcap_writer(f)
             copy = _Copy(writer)
             header = read_header(mcap_file)
             writer.start(profile=header.profile if header else "ros2",

@@ -15,8 +15,9 @@ MCAP plugin writes: profile ``ros2``; a ``ros2msg`` schema per message type (the
 typestore); a ``cdr`` channel per topic whose metadata holds ``offered_qos_profiles`` (YAML text) and
 ``topic_type_hash`` (RIHS01); log time = publish time, sequence 0; a ``rosbag2`` metadata record naming
 ``ROS_DISTRO``. Chunks are uncompressed, of up to 1 MiB, each with its CRC (which Jazzy's plugin leaves out by
-default), followed by their message indexes; the data section's CRC is in its DataEnd record; the summary
-holds statistics and the chunk and metadata indexes (and its own CRC, in the footer).
+default), followed by their message indexes; no data-section CRC (DataEnd holds 0, as in Jazzy's files); the
+summary holds statistics and the chunk and metadata indexes (and its own CRC, in the footer). The file is
+written through :class:`~stmot_ros.bags.write_behind.WriteBehindFile`.
 The header names the writing library (``mcap-python/<version>``).
 
 ``metadata.yaml`` is written with PyYAML in the key order of rosbag2 Jazzy's (version 9: QoS profiles as a
@@ -53,6 +54,7 @@ from mcap.writer import CompressionType, Writer
 from rosbags.interfaces import Qos
 
 from stmot_ros.bags.errors import BagError
+from stmot_ros.bags.write_behind import WriteBehindFile
 from stmot_ros.textfile import write_text_atomic
 
 if TYPE_CHECKING:
@@ -76,8 +78,20 @@ def _yaml(doc: Any) -> str:
 
 
 def _open_output(path: Path) -> IO[bytes]:
-    """The new MCAP file, buffered (the mcap writer issues many small writes between the chunks)."""
-    return path.open("xb")
+    """The new MCAP file, buffered (the mcap writer issues many small writes between the chunks) and written
+    by a background thread (:mod:`stmot_ros.bags.write_behind`)."""
+    return WriteBehindFile(path.open("xb"))  # type: ignore[return-value]
+
+
+def mcap_writer(stream: IO[bytes]) -> Writer:
+    """The ``mcap`` writer of every bag: uncompressed chunks of about :data:`CHUNK_BYTES`, each with the CRC of
+    its records, and no data-section CRC (the default of the ``mcap`` package and of the mcap C++ library's
+    ``McapWriterOptions``; rosbag2 Jazzy's plugin writes neither CRC by default). Every message is inside a
+    CRC-checked chunk, the summary has its own CRC, and :func:`stmot_ros.bags.integrity.scan` checks the bytes
+    between the chunks against what they describe; a data-section CRC would be a second pass over every byte
+    (11–19 % of a 1080p conversion, docs/performance.md)."""
+    return Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE, enable_crcs=True,
+                  enable_data_crcs=False)
 
 
 def is_bag(path: Path) -> bool:
@@ -247,8 +261,7 @@ class BagWriter:
             self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=self.path.parent))
             self._work.mkdir()
             self._file = _open_output(self._work / f"{self.path.name}.mcap")
-            self._mcap = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE,
-                                enable_data_crcs=True)
+            self._mcap = mcap_writer(self._file)
             self._mcap.start(profile="ros2")
             if self.crash_safe:
                 self._file.flush()

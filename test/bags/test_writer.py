@@ -16,6 +16,7 @@ from msg_adapters.typestore import typestore
 from stmot_ros.bags import BagError, BagWriter
 from stmot_ros.bags import topics as T
 from stmot_ros.bags import writer as bag_writer
+from stmot_ros.bags.write_behind import WriteBehindFile
 
 TIME = "builtin_interfaces/msg/Time"
 
@@ -67,14 +68,17 @@ def test_keyboard_interrupt_leaves_the_old_bag(tmp_path: Path) -> None:
 @pytest.mark.parametrize("size, stage", [(2 << 20, "cannot write"), (100, "cannot finish bag")])
 def test_disk_error_is_a_bag_error_and_cleans_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, size: int,
                                                  stage: str) -> None:
-    """A full disk (writes to /dev/full fail with ENOSPC): while writing a chunk, or when finishing the file."""
+    """A full disk (writes to /dev/full fail with ENOSPC), through the write-behind thread: a chunk written by a
+    flush, or the file's end when finishing it."""
     if not Path("/dev/full").exists():
         pytest.skip("no /dev/full on this system")
-    monkeypatch.setattr(bag_writer, "_open_output", lambda path: open("/dev/full", "wb"))  # noqa: SIM115
+    monkeypatch.setattr(bag_writer, "_open_output", lambda path: WriteBehindFile(open("/dev/full", "wb")))  # noqa: SIM115
     with pytest.raises(BagError, match=f"{stage}: .*No space left"):
         with BagWriter(tmp_path / "out" / "b") as w:
             c = w.add_topic("/t", "sensor_msgs/msg/CompressedImage", T.STREAM_QOS)
             w.write(c, 1, [b"prefix", b"x" * size])
+            if size > bag_writer.CHUNK_BYTES:
+                w.flush()  # the message closed a chunk; the flush waits for its write
     assert only(tmp_path / "out") == []
 
 
@@ -160,14 +164,17 @@ def test_chunk_crcs_are_checked(tmp_path: Path) -> None:
         list(make_reader(io.BytesIO(bytes(data)), validate_crcs=True).iter_messages())
 
 
-def test_data_section_crc_is_written_and_checked(tmp_path: Path) -> None:
+def test_chunks_carry_crcs_and_the_data_section_none(tmp_path: Path) -> None:
+    from mcap.records import DataEnd
+
     from stmot_ros.bags.integrity import scan
 
     data = write_bag(tmp_path / "bag", [100, 200])
-    reader = StreamReader(io.BytesIO(data), validate_crcs=True)
-    assert len(list(reader.records)) > 0  # the mcap reader validates the data section CRC as well
+    records = list(StreamReader(io.BytesIO(data), validate_crcs=True, emit_chunks=True).records)
+    assert [r.data_section_crc for r in records if isinstance(r, DataEnd)] == [0]
+    assert all(r.uncompressed_crc != 0 for r in records if isinstance(r, Chunk))
     found = scan(tmp_path / "bag" / "bag.mcap")
-    assert found.damage is None and found.chunks_without_crc == 0
+    assert found.damage is None and found.chunks >= 1 and found.chunks_without_crc == 0
 
 
 def test_crash_safe_writes_flush_whole_chunks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
