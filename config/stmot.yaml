@@ -156,6 +156,8 @@ stmot_node:
     # max_age_tentative: 0
     # Confirmed tracks keep being reported with their Kalman-predicted box for up to this many unassociated frames (covers short detector misses); 0 reports only associated tracks.
     # report_max_misses: 2
+    # A confirmed track is reported through at most this many unassociated frames per association it has had (rounded down, and never more than report_max_misses): a long-established track is bridged longer than a young one, which is more often a false detection; 0 applies report_max_misses to every track.
+    # report_misses_per_hit: 0.25
     # Report an associated track with its detection's box rather than the Kalman-filtered box.
     # report_detection_box: false
     # A confirmed track is reported only while the mean score of its detections is at least this quantile of the stream's recent scores (suppresses persistent false detections); 0 disables.

@@ -43,9 +43,9 @@ def test_vehicle_preset_floor(tmp_path_factory: pytest.TempPathFactory, synth_pr
     assert scores["IDF1"] >= idf1 - MARGIN, scores
 
 
-# measured 2026-12-17, the same 8 s default-noise scene without its calibration: the `default` preset with the
-# camera motion from the images, (MOTA, IDF1); without it 25.6 / 47.2 (docs/synth.md, "Without odometry")
-WITHOUT_ODOMETRY = (41.3, 57.5)
+# measured 2026-12-18, the same 8 s default-noise scene without its calibration: the `default` preset with the
+# camera motion from the images, (MOTA, IDF1); without it 28.6 / 48.1 (docs/synth.md, "Without odometry")
+WITHOUT_ODOMETRY = (42.3, 57.9)
 
 
 @pytest.mark.parametrize("compensate", [True, False])

@@ -101,6 +101,7 @@ class TrackerConfig:
     max_age: int = 15
     max_age_tentative: int = 0
     report_max_misses: int = 2
+    report_misses_per_hit: float = 0.25
     report_detection_box: bool = False
     report_score_quantile: float = 0.35
     output_lag: int = 0
@@ -242,6 +243,11 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "report_max_misses": FieldSpec(
         "Confirmed tracks keep being reported with their Kalman-predicted box for up to this many "
         "unassociated frames (covers short detector misses); 0 reports only associated tracks.", 0, 100000),
+    "report_misses_per_hit": FieldSpec(
+        "A confirmed track is reported through at most this many unassociated frames per association it has had "
+        "(rounded down, and never more than report_max_misses): a long-established track is bridged longer "
+        "than a young one, which is more often a false detection; 0 applies report_max_misses to every track.",
+        0.0, 1000.0),
     "report_detection_box": FieldSpec(
         "Report an associated track with its detection's box rather than the Kalman-filtered box."),
     "report_score_quantile": FieldSpec(

@@ -98,7 +98,8 @@ class FixedLagOutput(Generic[K]):
                     outputs.append(s.output())
                 elif after is not None and tid in self._last_match:
                     outputs.append(_interpolate(self._last_match[tid], after, s.misses / (s.misses + gap)))
-                elif s.misses <= self.by_class.get(s.label, self.max_predicted):  # type: ignore[arg-type]
+                elif s.misses <= self.by_class.get(s.label, self.max_predicted) and \
+                        (s.report_misses is None or s.misses <= s.report_misses):  # type: ignore[arg-type]
                     outputs.append(s.output())
             if s.matched and self.lag:
                 self._last_match[tid] = s

@@ -111,7 +111,8 @@ class TrackSnapshot:
 
     ``box`` (4,) tlwh pixels is what would be reported for it now; ``misses`` the frames since its last
     association (0: associated in this frame); ``reportable`` whether its mean score passes the report floor;
-    ``world_xy`` (2,) metres in the odom frame, or None; ``label`` the class id of its detections, or None.
+    ``world_xy`` (2,) metres in the odom frame, or None; ``label`` the class id of its detections, or None;
+    ``report_misses`` the missed frames through which it may be reported (None: the output stage's limit).
     """
 
     track_id: int
@@ -122,6 +123,7 @@ class TrackSnapshot:
     confirmed: bool
     reportable: bool
     label: str | None = None
+    report_misses: int | None = None
 
     @property
     def matched(self) -> bool:

@@ -16,7 +16,9 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
   boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
 * reporting: confirmed tracks are reported through up to ``report_max_misses`` missed frames with their
-  predicted box, and not while the mean score of their detections is below a stream quantile;
+  predicted box, and at most ``report_misses_per_hit`` missed frames per association they have had (a young
+  track is more often a false detection), and not while the mean score of their detections is below a stream
+  quantile;
 * the colour cosine is rescaled from [``spatial_floor``, 1] to [0, 1], because histograms of different people
   are already alike.
 
@@ -28,6 +30,7 @@ tracker's results are the same.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterator
@@ -497,8 +500,7 @@ class Tracker:
         self.tracks = alive
 
     def _report(self, snapshots: list[TrackSnapshot]) -> list[TrackOutput]:
-        cfg = self.config
-        return [s.output() for s in snapshots if s.confirmed and s.misses <= cfg.report_max_misses and s.reportable]
+        return [s.output() for s in snapshots if s.confirmed and s.misses <= s.report_misses and s.reportable]
 
     def snapshots(self) -> list[TrackSnapshot]:
         """Every live track as it stands now, tentative ones included (what :mod:`fixed_lag` reports from);
@@ -507,12 +509,20 @@ class Tracker:
         floor = self._scores.quantile(cfg.report_score_quantile) if cfg.report_score_quantile > 0 else -np.inf
         return [TrackSnapshot(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0
                               else t.box_tlwh(), t.score, t.world_xy, t.misses, t.is_confirmed,
-                              t.mean_score >= floor)
+                              t.mean_score >= floor, report_misses=report_misses(cfg, t.hits))
                 for t in self.tracks]
 
     def live_tracks(self) -> Iterator[Track]:
         """Tracks not yet removed (tentative and confirmed)."""
         return iter(self.tracks)
+
+
+def report_misses(cfg: TrackerConfig, hits: int) -> int:
+    """The missed frames through which a confirmed track with ``hits`` associations is reported: at most
+    ``report_max_misses``, and ``report_misses_per_hit`` per association (when that is not 0)."""
+    if cfg.report_misses_per_hit <= 0:
+        return cfg.report_max_misses
+    return min(cfg.report_max_misses, math.floor(cfg.report_misses_per_hit * hits + 1e-9))
 
 
 def camera_motion_of(config: TrackerConfig, frame: FrameInput, estimator: camera_motion.ImageMotion,

@@ -138,3 +138,11 @@ def test_a_class_override_of_report_max_misses_applies_to_that_class_only() -> N
         snap(2, 50.0, misses=1), label="car")
     (_, outputs), = stage.push(0, [ped, car])
     assert [(o.track_id, o.label) for o in outputs] == [(1, "pedestrian")]  # the car's predicted box is not
+
+
+def test_a_snapshots_own_report_limit_is_kept() -> None:
+    """A young track's snapshot allows fewer predicted frames (``report_misses``) than the stage's maximum."""
+    young, old = dataclasses.replace(snap(1, 0.0, misses=1), report_misses=0), \
+        dataclasses.replace(snap(2, 50.0, misses=1), report_misses=2)
+    (_, outputs), = FixedLagOutput[int](0, 2).push(0, [young, old, snap(3, 90.0, misses=2)])
+    assert [o.track_id for o in outputs] == [2, 3]  # 3 has no own limit: the stage's 2

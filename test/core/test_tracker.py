@@ -8,7 +8,7 @@ import pytest
 
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections, iou_matrix
-from stmot_ros.core.tracker import FrameInput, Tracker
+from stmot_ros.core.tracker import FrameInput, Tracker, report_misses
 
 H, W = 240, 480
 BOX_W, BOX_H = 30.0, 80.0
@@ -411,3 +411,23 @@ def test_an_odometry_that_stands_still_leaves_the_camera_motion_to_the_images() 
         outputs.append(boxes_out)
     assert outputs[0] == outputs[1]
     assert outputs[0][-1] and outputs[0][-1][0][0] == pytest.approx(240.0, abs=3.0)
+
+
+def test_report_misses_grow_with_the_associations_up_to_the_maximum() -> None:
+    cfg = preset("default").replace(report_max_misses=2, report_misses_per_hit=0.25)
+    assert [report_misses(cfg, hits) for hits in range(1, 11)] == [0, 0, 0, 1, 1, 1, 1, 2, 2, 2]
+    assert report_misses(cfg.replace(report_misses_per_hit=0.0), 1) == 2  # 0: the maximum for every track
+    assert report_misses(cfg.replace(report_max_misses=5, report_misses_per_hit=0.1), 30) == 3  # not 2.9999...
+
+
+@pytest.mark.parametrize("per_hit, bridged", [(0.25, 1), (0.0, 2)])
+def test_a_young_track_is_bridged_through_fewer_missed_frames(per_hit: float, bridged: int) -> None:
+    """Seen for 5 frames (4 confirm it), then hidden: one predicted frame at 0.25 per association, else
+    report_max_misses (2)."""
+    cfg = preset("default").replace(adaptive_confidence=False, fast_confirm_quantile=1.0, report_max_misses=2,
+                                    report_misses_per_hit=per_hit)
+    scene = [(img, boxes[:1]) for img, boxes in _scene(12)]
+    ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k >= 5)
+    tid = ids[4][0]
+    assert tid is not None and ids[3][0] == tid  # confirmed at the fourth association
+    assert [ids[k][0] for k in range(5, 9)] == [tid] * bridged + [None] * (4 - bridged)

@@ -19,7 +19,7 @@ from stmot_ros.kitti.tracking import track_kitti_sequence
 REPO = Path(__file__).resolve().parents[2]
 # measured 2026-12-17 (`stmot track ../shared/kitti -o r --preset vehicle --config config/kitti_pointrcnn.yaml &&
 # stmot eval --gt ../shared/kitti --results r`): class -> HOTA, MOTA, IDF1
-MEASURED = {"car": (72.9, 78.2, 86.9), "pedestrian": (55.3, 59.9, 75.5)}
+MEASURED = {"car": (72.9, 78.2, 86.9), "pedestrian": (55.3, 60.2, 75.9)}
 MARGIN = 1.0
 
 

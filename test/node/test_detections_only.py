@@ -119,7 +119,7 @@ def test_without_images_the_node_equals_the_offline_tracker(tmp_path: Path) -> N
                                       if diagnostic_values(d)[2].get("frames") == str(len(frames)))
     assert values["use_images"] == "False" and level == 0 and message == "tracking", (level, message)
     want = _offline(frames, sent)
-    assert sum(len(w) for w in want) > 60 and {o.label for w in want for o in w} == {"car", "pedestrian", "cyclist"}
+    assert sum(len(w) for w in want) > 40 and {o.label for w in want for o in w} == {"car", "pedestrian", "cyclist"}
     for (stamp, *_), outputs in zip(frames, want):
         got = _published(h.tracks[stamp])
         assert [(i, c) for i, c, _, _ in got] == [(o.track_id, o.label) for o in outputs], (stamp - T0) // PERIOD
