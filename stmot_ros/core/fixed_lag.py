@@ -12,7 +12,8 @@ the report floor (its newest snapshot in the window decides), and
 * it was not associated in t but is again within the window: the box linearly interpolated between its boxes
   at the last association before t and the first one after (centre and size, in tlwh pixels), and the world
   position likewise when both are known;
-* otherwise, as online: its predicted box while it has missed at most ``max_predicted`` frames.
+* otherwise, as online: its predicted box while it has missed at most ``max_predicted`` frames (its class's,
+  and no more than the snapshot's own ``report_misses``, the tracker's per-association limit).
 
 So the ``min_hits`` frames a tentative track needs before confirmation are reported once it is confirmed
 (back-filled), a short miss is bridged by interpolation instead of extrapolation, and predicted boxes of a track
@@ -98,8 +99,8 @@ class FixedLagOutput(Generic[K]):
                     outputs.append(s.output())
                 elif after is not None and tid in self._last_match:
                     outputs.append(_interpolate(self._last_match[tid], after, s.misses / (s.misses + gap)))
-                elif s.misses <= self.by_class.get(s.label, self.max_predicted) and \
-                        (s.report_misses is None or s.misses <= s.report_misses):  # type: ignore[arg-type]
+                elif s.misses <= self.by_class.get(s.label, self.max_predicted) and (  # type: ignore[arg-type]
+                        s.report_misses is None or s.misses <= s.report_misses):
                     outputs.append(s.output())
             if s.matched and self.lag:
                 self._last_match[tid] = s

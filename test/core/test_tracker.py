@@ -431,3 +431,8 @@ def test_a_young_track_is_bridged_through_fewer_missed_frames(per_hit: float, br
     tid = ids[4][0]
     assert tid is not None and ids[3][0] == tid  # confirmed at the fourth association
     assert [ids[k][0] for k in range(5, 9)] == [tid] * bridged + [None] * (4 - bridged)
+
+
+def test_a_class_override_sets_its_own_per_association_limit() -> None:
+    cfg = preset("default").replace(class_overrides={"pedestrian": {"report_misses_per_hit": 0.0}})
+    assert report_misses(cfg.for_class("pedestrian"), 1) == 2 and report_misses(cfg.for_class("car"), 1) == 0

@@ -116,6 +116,20 @@ class Harness:
         self.pub_dets.publish(Detection2DArrayEncoder(frame_id).encode(stamp_ns, np.asarray(boxes).reshape(-1, 4),
                                                                        scores, class_ids=list(class_ids)))
 
+    def answer_first(self, before_ns: int, tries: int = 20) -> None:
+        """Publish empty detection arrays stamped before ``before_ns`` (one a second, stamps rising) until the
+        node answers one: a best-effort sample sent just after matching can be lost on a loaded machine, and a
+        test whose first frame matters should not start with that loss. An empty frame changes no track."""
+        for k in range(tries):
+            stamp = before_ns - (tries - k) * 1_000_000
+            self.publish_detections(stamp, np.zeros((0, 4)), [])
+            try:
+                self.spin_until(lambda: stamp in self.tracks, timeout=1.0, what="an answer")
+                return
+            except TimeoutError:
+                continue
+        raise TimeoutError(f"the node answered none of {tries} empty detection arrays")
+
     def spin_until(self, predicate: Any, timeout: float = 15.0, what: str = "condition") -> None:
         deadline = time.monotonic() + timeout
         while not predicate():

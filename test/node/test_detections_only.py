@@ -140,6 +140,7 @@ def test_two_classes_never_share_a_track_and_each_keeps_its_class(tmp_path: Path
     with claim_domain() as claim, node_process(claim, args, tmp_path / "node.log"), harness(claim) as h:
         h.wait_ready(images=False)
         assert h.node.count_subscribers("/camera/image_raw") == 0
+        h.answer_first(T0)
         for k in range(16):
             stamp = T0 + k * PERIOD
             boxes = np.array([[40.0 + 3 * k, 60.0, 24.0, 64.0], [200.0 - 2 * k, 80.0, 20.0, 50.0]])
