@@ -14,15 +14,16 @@ from stmot_ros.evaluation import evaluate
 from stmot_ros.mot15 import MOTSequence, read_mot_file
 from stmot_ros.runner import track_sequence
 
-# measured 2026-12-18, with the camera motion from the images and the per-association report limit
+# measured 2026-12-18, with the camera motion from the images and the per-association and standing-camera
+# report limits
 # (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
 # (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
-    ("default", "TUD-Campus"): (54.0, 64.6, 43.0),
-    ("default", "TUD-Stadtmitte"): (60.6, 74.3, 46.2),
-    ("default", "ADL-Rundle-6"): (38.9, 48.3, 34.5),
-    ("near-online", "TUD-Campus"): (54.0, 64.9, 45.0),
-    ("near-online", "TUD-Stadtmitte"): (64.6, 77.3, 49.0),
+    ("default", "TUD-Campus"): (54.6, 65.9, 44.3),
+    ("default", "TUD-Stadtmitte"): (60.2, 74.1, 46.2),
+    ("default", "ADL-Rundle-6"): (39.7, 48.6, 35.5),
+    ("near-online", "TUD-Campus"): (53.2, 64.9, 44.8),
+    ("near-online", "TUD-Stadtmitte"): (63.8, 77.0, 48.7),
 }
 MARGIN = 1.5
 

@@ -75,6 +75,18 @@ class ImageMotion:
         return transform
 
 
+def is_still(transform: np.ndarray, width: int, height: int, fraction: float) -> bool:
+    """Whether ``transform`` (2, 3) moves no corner of a ``width`` x ``height`` image by more than ``fraction``
+    of the height: a camera that stands still (a fixed or a parked one) shifts its image by a few hundredths of
+    a percent per frame in the estimate, a camera on a moving car by one to five percent (docs/results.md).
+    A ``fraction`` of 0 (or less) is never still."""
+    if fraction <= 0:
+        return False
+    corners = np.array([[0.0, 0.0, 1.0], [width, 0.0, 1.0], [0.0, height, 1.0], [width, height, 1.0]])
+    moved = corners @ np.asarray(transform, dtype=np.float64).T - corners[:, :2]
+    return bool(np.hypot(moved[:, 0], moved[:, 1]).max() <= fraction * height)
+
+
 def apply(mean: np.ndarray, transform: np.ndarray) -> np.ndarray:
     """Kalman means (N, 8) (centre x, y, width, height and their velocities, px) under the 2x3 similarity
     ``transform``: centres mapped, velocities rotated and scaled, sizes scaled. Returns a new array; the

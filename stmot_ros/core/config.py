@@ -101,6 +101,8 @@ class TrackerConfig:
     max_age: int = 15
     max_age_tentative: int = 0
     report_max_misses: int = 2
+    report_max_misses_still: int = 6
+    still_camera_motion: float = 0.005
     report_misses_per_hit: float = 0.25
     report_detection_box: bool = False
     report_score_quantile: float = 0.35
@@ -243,6 +245,15 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "report_max_misses": FieldSpec(
         "Confirmed tracks keep being reported with their Kalman-predicted box for up to this many "
         "unassociated frames (covers short detector misses); 0 reports only associated tracks.", 0, 100000),
+    "report_max_misses_still": FieldSpec(
+        "While the camera stands still (see still_camera_motion), confirmed tracks are reported with their "
+        "predicted box for up to this many unassociated frames instead of report_max_misses (the per-association "
+        "limit still applies): in a standing scene a missed object is mostly occluded, not gone.", 0, 100000),
+    "still_camera_motion": FieldSpec(
+        "The camera counts as standing still in a frame when its motion estimated from the images "
+        "(image_motion_compensation) moves no image corner by more than this fraction of the image height; "
+        "without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still.",
+        0.0, 1.0),
     "report_misses_per_hit": FieldSpec(
         "A confirmed track is reported through at most this many unassociated frames per association it has had "
         "(rounded down, and never more than report_max_misses): a long-established track is bridged longer "
@@ -268,9 +279,10 @@ ASSOCIATION_RULES = ("gate", "paper")
 """The readings of match_threshold (see its FieldSpec)."""
 
 CLASS_WIDE = frozenset({"class_overrides", "class_nms_iou", "output_lag", "spatial", "temporal",
-                        "image_motion_compensation", "image_motion_width"})
+                        "image_motion_compensation", "image_motion_width", "still_camera_motion"})
 """Fields a class cannot override: one output lag per stream, whether images are read at all, the camera's
-motion estimated from them (one camera), and the cross-class suppression, which compares the classes."""
+motion estimated from them and whether it stands still (one camera), and the cross-class suppression, which
+compares the classes."""
 
 
 def _parse_overrides(text: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
@@ -398,9 +410,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "fast_confirm_quantile": 1.0,
         "report_score_quantile": 0.0,
         "report_max_misses": 0,
+        "report_max_misses_still": 0,  # a standing vehicle's cars are not bridged longer either
         "report_detection_box": True,
         # pedestrians are detected less steadily than cars: confirm later, bridge short misses
-        "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2}},
+        "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2, "report_max_misses_still": 2}},
     },
     "paper": {
         # the paper's steps as it states them (docs/fidelity.md): one fixed confidence threshold, NMS, the
@@ -438,6 +451,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "max_age_tentative": 1,
         "fast_confirm_quantile": 1.0,
         "report_max_misses": 0,
+        "report_max_misses_still": 0,
         "report_score_quantile": 0.0,
         "report_detection_box": False,
     },

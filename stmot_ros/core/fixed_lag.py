@@ -12,8 +12,9 @@ the report floor (its newest snapshot in the window decides), and
 * it was not associated in t but is again within the window: the box linearly interpolated between its boxes
   at the last association before t and the first one after (centre and size, in tlwh pixels), and the world
   position likewise when both are known;
-* otherwise, as online: its predicted box while it has missed at most ``max_predicted`` frames (its class's,
-  and no more than the snapshot's own ``report_misses``, the tracker's per-association limit).
+* otherwise, as online: its predicted box while it has missed at most the snapshot's own ``report_misses``
+  (the tracker's limit for that track, its class and whether the camera stands still), or, for a snapshot
+  without one, ``max_predicted`` frames (its class's).
 
 So the ``min_hits`` frames a tentative track needs before confirmation are reported once it is confirmed
 (back-filled), a short miss is bridged by interpolation instead of extrapolation, and predicted boxes of a track
@@ -99,8 +100,8 @@ class FixedLagOutput(Generic[K]):
                     outputs.append(s.output())
                 elif after is not None and tid in self._last_match:
                     outputs.append(_interpolate(self._last_match[tid], after, s.misses / (s.misses + gap)))
-                elif s.misses <= self.by_class.get(s.label, self.max_predicted) and (  # type: ignore[arg-type]
-                        s.report_misses is None or s.misses <= s.report_misses):
+                elif s.misses <= (self.by_class.get(s.label, self.max_predicted)  # type: ignore[arg-type]
+                                  if s.report_misses is None else s.report_misses):
                     outputs.append(s.output())
             if s.matched and self.lag:
                 self._last_match[tid] = s

@@ -16,9 +16,9 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
   boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
 * reporting: confirmed tracks are reported through up to ``report_max_misses`` missed frames with their
-  predicted box, and at most ``report_misses_per_hit`` missed frames per association they have had (a young
-  track is more often a false detection), and not while the mean score of their detections is below a stream
-  quantile;
+  predicted box (``report_max_misses_still`` while the images show the camera standing still), and at most
+  ``report_misses_per_hit`` missed frames per association they have had (a young track is more often a false
+  detection), and not while the mean score of their detections is below a stream quantile;
 * the colour cosine is rescaled from [``spatial_floor``, 1] to [0, 1], because histograms of different people
   are already alike.
 
@@ -155,6 +155,7 @@ class Tracker:
         self._prev_flow: np.ndarray | None = None
         self._prev_pose: EgoPose | None = None
         self._camera_motion = camera_motion.ImageMotion(cfg.image_motion_width)
+        self._camera_still = False  # the last frame's camera motion from the images moved no corner noticeably
         self._pose: EgoPose | None = None
         self._outside: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 4)), np.zeros((0, 2)))
         self.exits: list[TrackExit] = []  # tracks that left the safe-distance circle in the last frame
@@ -273,6 +274,8 @@ class Tracker:
         predicted means; None when off, for a frame without image, or when no estimate could be made."""
         motion = camera_motion_of(self.config, frame, self._camera_motion, before)
         transform = None if motion is None else motion.transform
+        self._camera_still = transform is not None and frame.image is not None and camera_motion.is_still(
+            transform, frame.image.shape[1], frame.image.shape[0], self.config.still_camera_motion)
         if transform is None:
             return None
         return lambda mean: camera_motion.apply(mean, transform)
@@ -509,7 +512,7 @@ class Tracker:
         floor = self._scores.quantile(cfg.report_score_quantile) if cfg.report_score_quantile > 0 else -np.inf
         return [TrackSnapshot(t.track_id, t.last_box if cfg.report_detection_box and t.misses == 0
                               else t.box_tlwh(), t.score, t.world_xy, t.misses, t.is_confirmed,
-                              t.mean_score >= floor, report_misses=report_misses(cfg, t.hits))
+                              t.mean_score >= floor, report_misses=report_misses(cfg, t.hits, self._camera_still))
                 for t in self.tracks]
 
     def live_tracks(self) -> Iterator[Track]:
@@ -517,12 +520,14 @@ class Tracker:
         return iter(self.tracks)
 
 
-def report_misses(cfg: TrackerConfig, hits: int) -> int:
+def report_misses(cfg: TrackerConfig, hits: int, still: bool = False) -> int:
     """The missed frames through which a confirmed track with ``hits`` associations is reported: at most
-    ``report_max_misses``, and ``report_misses_per_hit`` per association (when that is not 0)."""
+    ``report_max_misses`` (``report_max_misses_still`` while the camera stands ``still``), and
+    ``report_misses_per_hit`` per association (when that is not 0)."""
+    most = cfg.report_max_misses_still if still else cfg.report_max_misses
     if cfg.report_misses_per_hit <= 0:
-        return cfg.report_max_misses
-    return min(cfg.report_max_misses, math.floor(cfg.report_misses_per_hit * hits + 1e-9))
+        return most
+    return min(most, math.floor(cfg.report_misses_per_hit * hits + 1e-9))
 
 
 def camera_motion_of(config: TrackerConfig, frame: FrameInput, estimator: camera_motion.ImageMotion,

@@ -98,3 +98,14 @@ def test_an_image_narrower_than_the_width_is_used_at_its_size_and_a_bad_box_mask
     transform = motion.estimate(after, np.zeros((0, 4)))
     assert transform is not None
     np.testing.assert_allclose(transform[:, 2], [-6.0, 0.0], atol=0.5)
+
+
+def test_is_still_measures_the_largest_corner_displacement_against_the_height() -> None:
+    from stmot_ros.core.camera_motion import is_still
+
+    shift = np.array([[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]])  # 2 px right: 2/480 = 0.42 % of the height
+    assert is_still(np.eye(2, 3), 640, 480, 0.005) and is_still(shift, 640, 480, 0.005)
+    assert not is_still(shift, 640, 480, 0.004)
+    zoom = np.array([[1.01, 0.0, 0.0], [0.0, 1.01, 0.0]])  # the far corner moves by (6.4, 4.8) px: 1.67 %
+    assert is_still(zoom, 640, 480, 0.0167) and not is_still(zoom, 640, 480, 0.0166)
+    assert not is_still(np.eye(2, 3), 640, 480, 0.0)  # 0: never still, even for a camera that did not move

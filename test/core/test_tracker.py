@@ -68,7 +68,8 @@ def test_two_crossing_objects_keep_their_identities(features: bool) -> None:
 def test_hidden_target_comes_back_with_its_id(report_max_misses: int) -> None:
     """Hidden for 7 frames (< max_age): reported with its predicted box through ``report_max_misses`` missed
     frames, then not at all until its detections come back, with the same id."""
-    cfg = preset("default").replace(adaptive_confidence=False, report_max_misses=report_max_misses)
+    cfg = preset("default").replace(adaptive_confidence=False, report_max_misses=report_max_misses,
+                                    report_max_misses_still=report_max_misses, report_misses_per_hit=0.0)
     scene = [(img, boxes[:1]) for img, boxes in _scene(40)]
     gap = range(15, 15 + cfg.max_age // 2)
     ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k in gap)
@@ -425,7 +426,7 @@ def test_a_young_track_is_bridged_through_fewer_missed_frames(per_hit: float, br
     """Seen for 5 frames (4 confirm it), then hidden: one predicted frame at 0.25 per association, else
     report_max_misses (2)."""
     cfg = preset("default").replace(adaptive_confidence=False, fast_confirm_quantile=1.0, report_max_misses=2,
-                                    report_misses_per_hit=per_hit)
+                                    report_misses_per_hit=per_hit, still_camera_motion=0.0)
     scene = [(img, boxes[:1]) for img, boxes in _scene(12)]
     ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k >= 5)
     tid = ids[4][0]
@@ -436,3 +437,24 @@ def test_a_young_track_is_bridged_through_fewer_missed_frames(per_hit: float, br
 def test_a_class_override_sets_its_own_per_association_limit() -> None:
     cfg = preset("default").replace(class_overrides={"pedestrian": {"report_misses_per_hit": 0.0}})
     assert report_misses(cfg.for_class("pedestrian"), 1) == 2 and report_misses(cfg.for_class("car"), 1) == 0
+
+
+def test_report_misses_while_the_camera_stands_still() -> None:
+    cfg = preset("default").replace(report_max_misses=2, report_max_misses_still=6, report_misses_per_hit=0.25)
+    assert [report_misses(cfg, hits, still=True) for hits in (4, 12, 24, 40)] == [1, 3, 6, 6]
+    assert [report_misses(cfg, hits, still=False) for hits in (4, 12, 24, 40)] == [1, 2, 2, 2]
+
+
+@pytest.mark.parametrize("still_camera_motion, bridged", [(0.005, 6), (0.0, 2)])
+def test_in_a_standing_scene_a_long_track_is_bridged_longer(still_camera_motion: float, bridged: int) -> None:
+    """The background does not move, so the camera motion from the images is the identity: a target seen for 24
+    frames, then hidden, is reported through report_max_misses_still (6) predicted frames; with
+    still_camera_motion 0 the camera never counts as still (report_max_misses, 2)."""
+    cfg = preset("default").replace(adaptive_confidence=False, still_camera_motion=still_camera_motion)
+    assert (cfg.report_max_misses, cfg.report_max_misses_still, cfg.report_misses_per_hit) == (2, 6, 0.25)
+    scene = [(img, boxes[:1]) for img, boxes in _scene(36, speed=2.0)]
+    gap = range(24, 32)
+    ids = _ids_per_object(Tracker(cfg), scene, drop=lambda k, i: k in gap)
+    tid = ids[23][0]
+    assert tid is not None
+    assert [ids[k][0] for k in gap] == [tid] * bridged + [None] * (len(gap) - bridged)
