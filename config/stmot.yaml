@@ -154,13 +154,13 @@ stmot_node:
     # max_age: 15
     # Unassociated frames after which a tentative track is removed.
     # max_age_tentative: 0
-    # Confirmed tracks keep being reported with their Kalman-predicted box for up to this many unassociated frames (covers short detector misses); 0 reports only associated tracks.
+    # Confirmed tracks keep being reported with their Kalman-predicted box for up to this many unassociated frames (covers short detector misses); 0 reports only associated tracks. While the camera stands still, report_max_misses_still takes its place.
     # report_max_misses: 2
     # While the camera stands still (see still_camera_motion), confirmed tracks are reported with their predicted box for up to this many unassociated frames instead of report_max_misses (the per-association limit still applies): in a standing scene a missed object is mostly occluded, not gone.
     # report_max_misses_still: 6
     # The camera counts as standing still in a frame when its motion estimated from the images (image_motion_compensation) moves no image corner by more than this fraction of the image height; without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still.
     # still_camera_motion: 0.005
-    # A confirmed track is reported through at most this many unassociated frames per association it has had (rounded down, and never more than report_max_misses): a long-established track is bridged longer than a young one, which is more often a false detection; 0 applies report_max_misses to every track.
+    # A confirmed track is reported through at most this many unassociated frames per association it has had (rounded down, and never more than report_max_misses, or report_max_misses_still while the camera stands still): a long-established track is bridged longer than a young one, which is more often a false detection; 0 applies report_max_misses to every track.
     # report_misses_per_hit: 0.25
     # Report an associated track with its detection's box rather than the Kalman-filtered box.
     # report_detection_box: false

@@ -244,7 +244,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "max_age_tentative": FieldSpec("Unassociated frames after which a tentative track is removed.", 0, 100000),
     "report_max_misses": FieldSpec(
         "Confirmed tracks keep being reported with their Kalman-predicted box for up to this many "
-        "unassociated frames (covers short detector misses); 0 reports only associated tracks.", 0, 100000),
+        "unassociated frames (covers short detector misses); 0 reports only associated tracks. While the camera "
+        "stands still, report_max_misses_still takes its place.", 0, 100000),
     "report_max_misses_still": FieldSpec(
         "While the camera stands still (see still_camera_motion), confirmed tracks are reported with their "
         "predicted box for up to this many unassociated frames instead of report_max_misses (the per-association "
@@ -256,7 +257,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         0.0, 1.0),
     "report_misses_per_hit": FieldSpec(
         "A confirmed track is reported through at most this many unassociated frames per association it has had "
-        "(rounded down, and never more than report_max_misses): a long-established track is bridged longer "
+        "(rounded down, and never more than report_max_misses, or report_max_misses_still while the camera stands "
+        "still): a long-established track is bridged longer "
         "than a young one, which is more often a false detection; 0 applies report_max_misses to every track.",
         0.0, 1000.0),
     "report_detection_box": FieldSpec(

@@ -44,7 +44,8 @@ class FixedLagOutput(Generic[K]):
 
     def __init__(self, lag: int, max_predicted: int, by_class: dict[str, int] | None = None) -> None:
         """``max_predicted``: frames a missed track's predicted box is reported; ``by_class`` the classes whose
-        value differs (their ``report_max_misses`` override), keyed by the snapshots' labels."""
+        value differs (their ``report_max_misses`` override), keyed by the snapshots' labels. Both apply only to
+        snapshots without their own ``report_misses`` (the tracker's snapshots carry it)."""
         by_class = dict(by_class or {})
         if lag < 0 or min([max_predicted, *by_class.values()]) < 0:
             raise ValueError(f"lag and max_predicted must be >= 0, got {lag} and {max_predicted} {by_class}")
