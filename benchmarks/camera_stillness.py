@@ -23,7 +23,7 @@ sys.path.insert(0, str(REPO))
 
 from benchmarks.outputs import exit_code  # noqa: E402
 from stmot_ros.cli import default_mot15  # noqa: E402
-from stmot_ros.core.camera_motion import ImageMotion  # noqa: E402
+from stmot_ros.core import camera_motion  # noqa: E402
 from stmot_ros.mot15 import MOTSequence, find_sequences, read_image_file  # noqa: E402
 
 PERCENTILES = (1, 10, 50, 90, 99, 100)
@@ -32,7 +32,7 @@ PERCENTILES = (1, 10, 50, 90, 99, 100)
 def corner_motion(seq: MOTSequence, width: int) -> tuple[np.ndarray, int]:
     """Per frame with an estimate, the largest corner displacement in % of the image height; and the number
     of frames without one (the first frame included)."""
-    estimator, out, none = ImageMotion(width), [], 0
+    estimator, out, none = camera_motion.ImageMotion(width), [], 0
     for k in seq.frames():
         image = read_image_file(seq.image_path(k))
         d = seq.detections.get(k)
@@ -41,9 +41,7 @@ def corner_motion(seq: MOTSequence, width: int) -> tuple[np.ndarray, int]:
             none += 1
             continue
         h, w = image.shape[:2]
-        corners = np.array([[0.0, 0.0, 1.0], [w, 0.0, 1.0], [0.0, h, 1.0], [w, h, 1.0]])
-        moved = corners @ transform.T - corners[:, :2]
-        out.append(float(np.hypot(moved[:, 0], moved[:, 1]).max()) / h * 100.0)
+        out.append(camera_motion.corner_motion(transform, w, h) / h * 100.0)
     return np.array(out), none
 
 

@@ -75,16 +75,19 @@ class ImageMotion:
         return transform
 
 
+def corner_motion(transform: np.ndarray, width: int, height: int) -> float:
+    """The largest displacement (px) of a corner of a ``width`` x ``height`` image by ``transform`` (2, 3)."""
+    corners = np.array([[0.0, 0.0, 1.0], [width, 0.0, 1.0], [0.0, height, 1.0], [width, height, 1.0]])
+    moved = corners @ np.asarray(transform, dtype=np.float64).T - corners[:, :2]
+    return float(np.hypot(moved[:, 0], moved[:, 1]).max())
+
+
 def is_still(transform: np.ndarray, width: int, height: int, fraction: float) -> bool:
     """Whether ``transform`` (2, 3) moves no corner of a ``width`` x ``height`` image by more than ``fraction``
     of the height: a camera that stands still (a fixed or a parked one) shifts its image by a few hundredths of
     a percent per frame in the estimate, a camera on a moving car by one to five percent (docs/results.md).
     A ``fraction`` of 0 (or less) is never still."""
-    if fraction <= 0:
-        return False
-    corners = np.array([[0.0, 0.0, 1.0], [width, 0.0, 1.0], [0.0, height, 1.0], [width, height, 1.0]])
-    moved = corners @ np.asarray(transform, dtype=np.float64).T - corners[:, :2]
-    return bool(np.hypot(moved[:, 0], moved[:, 1]).max() <= fraction * height)
+    return fraction > 0 and corner_motion(transform, width, height) <= fraction * height
 
 
 def apply(mean: np.ndarray, transform: np.ndarray) -> np.ndarray:
