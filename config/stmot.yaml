@@ -74,8 +74,12 @@ stmot_node:
     # safe_distance: 50.0
     # Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the paper; needs camera model and ego pose).
     # ego_motion_compensation: true
-    # With ego_motion_compensation, also move and scale each track's predicted box by the vehicle's translation, projecting its last world foot point from the previous and the current pose (static for one step); false keeps the heading shift alone.
+    # With ego_motion_compensation, also move and scale each track's predicted box by the vehicle's translation, projecting its last world foot point from the previous and the current pose (static for one step, or moving at its ground velocity: ego_motion_velocity_gain); false keeps the heading shift alone.
     # ego_motion_translation: true
+    # With ego_motion_translation, each track's box foot moves over a step at its own ground velocity instead of standing: the foot's displacement between associations over the time between them, blended into the track's velocity with this weight per association; 0 takes every object as standing. A car driving ahead at the vehicle's speed is otherwise predicted to come closer every frame (docs/kitti.md).
+    # ego_motion_velocity_gain: 0.2
+    # Distance (m) from the vehicle within which a track's ground velocity is trusted: fully at the vehicle, linearly less with distance, not from here on (a ground position's error grows as the square of the distance; a far object's apparent motion is left to the Kalman velocity); 0 takes every object as standing.
+    # ego_motion_velocity_distance: 20.0
     # Place a labelled detection by its box height and its class's known size (height, and the footprint's centre; stmot_ros.core.ground_position.KITTI_SIZE_PRIORS) where the class has one, instead of by the box foot alone (eqs. 2-3): on KITTI the median distance error of cars within 40 m falls from 13 % to 5 % (docs/calibration.md).
     # size_priors: false
     # Where the odometry gives no motion (no camera model or ego pose, or a pose that did not change): estimate the camera's motion between frames from the images (corners outside the detections followed by optical flow, a similarity fitted) and move the predicted boxes by it. Uses the images only when an image feature (spatial or temporal) has them read.

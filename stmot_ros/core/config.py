@@ -57,6 +57,8 @@ class TrackerConfig:
     safe_distance: float = 50.0
     ego_motion_compensation: bool = True
     ego_motion_translation: bool = True
+    ego_motion_velocity_gain: float = 0.2
+    ego_motion_velocity_distance: float = 20.0
     size_priors: bool = False
     image_motion_compensation: bool = True
     image_motion_width: int = 320
@@ -191,7 +193,19 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "ego_motion_translation": FieldSpec(
         "With ego_motion_compensation, also move and scale each track's predicted box by the vehicle's "
         "translation, projecting its last world foot point from the previous and the current pose (static "
-        "for one step); false keeps the heading shift alone."),
+        "for one step, or moving at its ground velocity: ego_motion_velocity_gain); false keeps the heading "
+        "shift alone."),
+    "ego_motion_velocity_gain": FieldSpec(
+        "With ego_motion_translation, each track's box foot moves over a step at its own ground velocity "
+        "instead of standing: the foot's displacement between associations over the time between them, "
+        "blended into the track's velocity with this weight per association; 0 takes every object as "
+        "standing. A car driving ahead at the vehicle's speed is otherwise predicted to come closer every "
+        "frame (docs/kitti.md).", 0.0, 1.0),
+    "ego_motion_velocity_distance": FieldSpec(
+        "Distance (m) from the vehicle within which a track's ground velocity is trusted: fully at the "
+        "vehicle, linearly less with distance, not from here on (a ground position's error grows as the "
+        "square of the distance; a far object's apparent motion is left to the Kalman velocity); 0 takes "
+        "every object as standing.", 0.0, 1000.0),
     "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
                               1e-6, 10.0),
     "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),
@@ -414,8 +428,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "report_max_misses": 0,
         "report_max_misses_still": 0,  # a standing vehicle's cars are not bridged longer either
         "report_detection_box": True,
-        # pedestrians are detected less steadily than cars: confirm later, bridge short misses
-        "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2, "report_max_misses_still": 2}},
+        # pedestrians are detected less steadily than cars: confirm later, bridge short misses; a car detected
+        # more confidently than 70 % of the car detections so far is confirmed at its first frame
+        "class_overrides": {"pedestrian": {"min_hits": 3, "report_max_misses": 2, "report_max_misses_still": 2},
+                            "car": {"fast_confirm_quantile": 0.7}},
     },
     "paper": {
         # the paper's steps as it states them (docs/fidelity.md): one fixed confidence threshold, NMS, the

@@ -10,6 +10,15 @@ box is moved by the difference and scaled, about its foot, by the ratio of the t
 as 1 / depth); velocities scale with it. What remains for the filter is the object's own motion. Tracks
 without a world position (or whose foot does not project in front of the camera) get the heading term alone:
 turning by dpsi moves every column by about fx * dpsi.
+
+A track that is not standing (a car ahead driving at the vehicle's speed) would, taken as standing, be
+predicted to grow and come closer with every step, by a factor of up to 1.4 a frame for a car a few metres
+ahead; a missed detection then loses it. So each track also carries its foot's own ground velocity, smoothed
+over its associations (:func:`ground_velocity`), and the foot is moved by it over the step
+(:func:`moving_feet`). A ground position from one camera is good near the vehicle and poor far away (its
+error grows as the square of the distance), so the velocity is trusted fully at the vehicle and linearly less
+up to a distance, not at all beyond: there a moving object's apparent motion is small and the Kalman velocity
+follows it.
 """
 from __future__ import annotations
 
@@ -19,7 +28,11 @@ import numpy as np
 
 from stmot_ros.core.calibration import CameraModel, EgoPose, wrap_angle
 
-__all__ = ["project_ground", "compensate"]
+__all__ = ["project_ground", "compensate", "ground_velocity", "moving_feet", "MAX_GROUND_SPEED"]
+
+MAX_GROUND_SPEED = 50.0
+"""m/s: a foot step between two associations faster than this (180 km/h) is a jump of the box foot (a
+truncated or mismatched box), clipped to it."""
 
 
 def project_ground(points_base: np.ndarray, cam: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -42,17 +55,50 @@ def _in_base(world_xy: np.ndarray, pose: EgoPose) -> np.ndarray:
     return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
 
 
+def ground_velocity(velocity: np.ndarray | None, foot: np.ndarray | None, stamp: float | None,
+                    new_foot: np.ndarray | None, new_stamp: float | None, gain: float) -> np.ndarray | None:
+    """A track's foot ground velocity (2,) m/s in the odom frame after an association that measured its foot at
+    ``new_foot`` at time ``new_stamp`` (s), the last one being ``foot`` at ``stamp``: the step's velocity
+    (clipped to :data:`MAX_GROUND_SPEED`), blended into ``velocity`` with ``gain`` (the first step is taken
+    whole). Unchanged when either foot or stamp is unknown, time did not advance, or ``gain`` is 0."""
+    if gain <= 0.0 or foot is None or new_foot is None or stamp is None or new_stamp is None \
+            or new_stamp <= stamp or not (np.isfinite(foot).all() and np.isfinite(new_foot).all()):
+        return velocity
+    step = (np.asarray(new_foot, dtype=np.float64) - foot) / (new_stamp - stamp)
+    speed = math.hypot(step[0], step[1])
+    if speed > MAX_GROUND_SPEED:
+        step *= MAX_GROUND_SPEED / speed
+    return step if velocity is None else velocity + gain * (step - velocity)
+
+
+def moving_feet(feet: np.ndarray, velocities: np.ndarray, stamps: np.ndarray, before: EgoPose, now: EgoPose,
+                distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where the feet (N, 2) measured at ``stamps`` (N,) s are at the stamps of ``before`` and ``now``, each
+    moving at its ground velocity (N, 2) m/s (NaN: standing), trusted by 1 - d / ``distance`` at its distance d
+    from the vehicle at ``before`` (0 beyond ``distance``; ``distance`` 0: every foot standing)."""
+    feet = np.asarray(feet, dtype=np.float64).reshape(-1, 2)
+    vel = np.nan_to_num(np.asarray(velocities, dtype=np.float64).reshape(-1, 2))
+    if distance <= 0.0:
+        return feet, feet
+    d = np.hypot(feet[:, 0] - before.x, feet[:, 1] - before.y)
+    trust = np.nan_to_num(np.clip(1.0 - d / distance, 0.0, 1.0))
+    stamps = np.asarray(stamps, dtype=np.float64).reshape(-1)
+    at = lambda t: feet + (trust * (t - stamps))[:, None] * vel  # noqa: E731
+    return at(before.t), at(now.t)
+
+
 def compensate(mean: np.ndarray, world_xy: np.ndarray, cam: CameraModel, before: EgoPose,
-               now: EgoPose) -> np.ndarray:
+               now: EgoPose, world_now: np.ndarray | None = None) -> np.ndarray:
     """The Kalman means (N, 8) (centre x, y, width, height and their velocities, px) moved by the ego motion
-    from pose ``before`` to pose ``now``; ``world_xy`` (N, 2) each track's world foot point (NaN: unknown,
-    the heading term only). Returns a new array."""
+    from pose ``before`` to pose ``now``; ``world_xy`` (N, 2) each track's world foot point at ``before`` (NaN:
+    unknown, the heading term only) and ``world_now`` where it is at ``now`` (default: standing, the same
+    point). Returns a new array."""
     out = np.array(mean, dtype=np.float64, copy=True)
     if not len(out):
         return out
     shift = cam.fx * wrap_angle(now.yaw - before.yaw)
     u0, v0, z0 = project_ground(_in_base(world_xy, before), cam)
-    u1, v1, z1 = project_ground(_in_base(world_xy, now), cam)
+    u1, v1, z1 = project_ground(_in_base(world_xy if world_now is None else world_now, now), cam)
     ok = np.isfinite(world_xy).all(axis=1) & (z0 > 1e-3) & (z1 > 1e-3)
     out[~ok, 0] += shift
     if ok.any():

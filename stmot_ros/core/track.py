@@ -54,6 +54,7 @@ class Track:
     world_pose: EgoPose | None = None  # the ego pose at which world_xy was measured (crossing times)
     world_box: np.ndarray | None = None  # the detection box at that pose (the crossing's box)
     foot_xy: np.ndarray | None = None  # its last box foot on the ground (eqs. 2-3): what ego motion projects
+    foot_velocity: np.ndarray | None = None  # that foot's smoothed ground velocity (m/s, odom frame)
     last_box: np.ndarray = field(default_factory=lambda: np.zeros(4))
     score_sum: float = 0.0
 

@@ -45,7 +45,7 @@ from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, 
                                         within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, scale_widths, valid_mask
-from stmot_ros.core.ego_motion import compensate
+from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet
 from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
@@ -264,9 +264,15 @@ class Tracker:
             return None
         if not cfg.ego_motion_translation:  # the heading term alone, for every track
             return lambda mean: compensate(mean, np.full((len(mean), 2), np.nan), cam, before, now)
-        world = np.array([t.foot_xy if t.foot_xy is not None else (np.nan, np.nan) for t in self.tracks],
-                         dtype=np.float64).reshape(-1, 2)
-        return lambda mean: compensate(mean, world, cam, before, now)
+        nan2 = (np.nan, np.nan)
+        feet = np.array([t.foot_xy if t.foot_xy is not None else nan2 for t in self.tracks],
+                        dtype=np.float64).reshape(-1, 2)
+        vel = np.array([t.foot_velocity if t.foot_velocity is not None else nan2 for t in self.tracks],
+                       dtype=np.float64).reshape(-1, 2)
+        stamps = np.array([t.world_pose.t if t.world_pose is not None else now.t for t in self.tracks],
+                          dtype=np.float64)
+        feet0, feet1 = moving_feet(feet, vel, stamps, before, now, cfg.ego_motion_velocity_distance)
+        return lambda mean: compensate(mean, feet0, cam, before, now, feet1)
 
     def _image_motion(self, frame: FrameInput, before: EgoPose | None) -> Callable[[np.ndarray], np.ndarray] | None:
         """Where the odometry tells nothing of the camera's motion since the last frame (pose ``before``): the
@@ -401,8 +407,11 @@ class Tracker:
             t.score_sum += t.score
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
+                foot = None if cand.foot_xy is None else cand.foot_xy[d]
+                t.foot_velocity = ground_velocity(t.foot_velocity, t.foot_xy, _stamp(t.world_pose), foot,
+                                                  _stamp(self._pose), self.config.ego_motion_velocity_gain)
                 t.world_xy, t.world_pose, t.world_box = cand.world_xy[d], self._pose, cand.dets.boxes[d]
-                t.foot_xy = None if cand.foot_xy is None else cand.foot_xy[d]
+                t.foot_xy = foot
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
                 t.state = TrackState.CONFIRMED
             if k < n_first and learn[k]:
@@ -518,6 +527,10 @@ class Tracker:
     def live_tracks(self) -> Iterator[Track]:
         """Tracks not yet removed (tentative and confirmed)."""
         return iter(self.tracks)
+
+
+def _stamp(pose: EgoPose | None) -> float | None:
+    return None if pose is None else pose.t
 
 
 def report_misses(cfg: TrackerConfig, hits: int, still: bool = False) -> int:

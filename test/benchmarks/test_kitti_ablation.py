@@ -114,10 +114,11 @@ def test_run_writes_one_row_per_setting_and_the_ego_table(tmp_path: Path,
                        "pedestrian IDF1 | car IDS | car HOTA 0001 |")
     cells = {r.strip("| ").split(" | ")[0]: r.strip("| ").split(" | ")[1:] for r in rows[2:]}
     assert list(cells) == names
-    # vehicle confirms at the 2nd hit (min_hits 2) and reports the detection box: frames 1-3 exactly (IoU 1),
-    # frame 0 missed. TP 3, FN 1: MOTA 75, IDF1 2*3/(4+3) = 85.7, DetA 3/4, AssA 3/4 (one id, 3 of its 4 boxes),
-    # HOTA sqrt(3/4 * 3/4) = 75. Nothing of the pedestrian class is labelled or confirmed: HOTA 0, MOTA 0
-    steady = ["75.0", "75.0", "85.7", "0.0", "0.0", "0.0", "0", "75.0"]
+    # vehicle confirms a car at its first frame when it scores at least the 70 % quantile of the car scores so
+    # far (fast_confirm_quantile 0.7 for cars; the first detection of the stream is its own quantile) and
+    # reports the detection box: all 4 frames exactly (IoU 1), one id: MOTA, IDF1 and HOTA 100. Nothing of the
+    # pedestrian class is labelled or confirmed: HOTA 0, MOTA 0
+    steady = ["100.0", "100.0", "100.0", "0.0", "0.0", "0.0", "0", "100.0"]
     for n in ("full", "no ego", "heading only", "raw"):
         assert cells[n] == steady, n
     # without size priors the box foot (180 px, 7.15 px below cy = 172.85) puts the car at
@@ -129,14 +130,14 @@ def test_run_writes_one_row_per_setting_and_the_ego_table(tmp_path: Path,
     assert ego[0] == ("| seq | distance m | total \\|yaw\\| deg | car HOTA off | car HOTA heading only | "
                       "car HOTA full | ped HOTA off | ped HOTA heading only | ped HOTA full |")
     # identity rotations 1 m apart: 3 m driven, no turn; no pedestrian counts, so no pedestrian figure
-    assert ego[2] == "| 0001 | 3.0 | 0.0 | 75.0 | 75.0 | 75.0 | – | – | – |"
-    assert ego[3] == "| combined | 3.0 | 0.0 | 75.0 | 75.0 | 75.0 | 0.0 | 0.0 | 0.0 |"
+    assert ego[2] == "| 0001 | 3.0 | 0.0 | 100.0 | 100.0 | 100.0 | – | – | – |"
+    assert ego[3] == "| combined | 3.0 | 0.0 | 100.0 | 100.0 | 100.0 | 0.0 | 0.0 | 0.0 |"
     data = json.loads(js.read_text(encoding="utf-8"))
     assert [s["name"] for s in data["settings"]] == names
     assert data["settings"][4]["calibrate"] is False and data["settings"][4]["overrides"] == {"size_priors": False}
     assert data["sequences"]["0001"]["distance_m"] == pytest.approx(3.0)
     car = data["settings"][0]["classes"]["car"]["combined"]
-    assert (car["FN"], car["FP"], car["IDS"]) == (1, 0, 0) and math.isclose(car["MOTA"], 75.0)
+    assert (car["FN"], car["FP"], car["IDS"]) == (0, 0, 0) and math.isclose(car["MOTA"], 100.0)
 
 
 def test_without_the_three_ego_settings_there_is_no_ego_table(tmp_path: Path,

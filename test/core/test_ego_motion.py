@@ -9,7 +9,8 @@ import pytest
 from stmot_ros.core.calibration import CameraModel, EgoPose, ground_points
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections
-from stmot_ros.core.ego_motion import compensate, project_ground
+from stmot_ros.core.ego_motion import (MAX_GROUND_SPEED, compensate, ground_velocity, moving_feet,
+                                       project_ground)
 from stmot_ros.core.tracker import FrameInput, Tracker
 
 CAM = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)  # fx = fy = 320, cx 320, cy 240
@@ -87,3 +88,64 @@ def test_the_tracker_follows_a_parked_car_passed_at_speed_only_with_translation(
         ids[translation] = seen
     assert set(ids[True]) == {1}, ids[True]
     assert len({i for i in ids[False] if i is not None}) > 1, ids[False]
+
+
+def test_ground_velocity_by_hand() -> None:
+    foot, new = np.array([0.0, 0.0]), np.array([1.5, 0.3])
+    assert ground_velocity(None, foot, 0.0, new, 0.1, 0.2) == pytest.approx([15.0, 3.0])  # the first step whole
+    assert ground_velocity(np.array([10.0, 0.0]), foot, 0.0, new, 0.1, 0.2) == pytest.approx([11.0, 0.6])
+    fast = ground_velocity(None, foot, 0.0, np.array([6.0, 8.0]), 0.1, 0.2)  # 100 m/s: clipped to 50 m/s
+    assert fast == pytest.approx([30.0, 40.0]) and MAX_GROUND_SPEED == 50.0
+    kept = np.array([1.0, 2.0])
+    for args in [(None, 0.0, new, 0.1, 0.2), (foot, None, new, 0.1, 0.2), (foot, 0.0, None, 0.1, 0.2),
+                 (foot, 0.1, new, 0.1, 0.2), (foot, 0.0, new, 0.1, 0.0), (foot, 0.0, np.array([np.nan, 0.0]), 0.1,
+                                                                            0.2)]:
+        assert ground_velocity(kept, *args) is kept, args  # unknown foot or stamp, no time, gain 0, NaN
+
+
+def test_moving_feet_trust_the_velocity_less_with_distance() -> None:
+    feet = np.array([[10.0, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0]])
+    vel = np.array([[10.0, 0.0], [10.0, 0.0], [np.nan, np.nan], [0.0, -4.0]])
+    stamps = np.array([0.0, 0.0, 0.0, 0.1])
+    before, now = EgoPose(0.1, 0.0, 0.0, 0.0), EgoPose(0.2, 1.0, 0.0, 0.0)
+    f0, f1 = moving_feet(feet, vel, stamps, before, now, 20.0)
+    # trust 1 - d / 20 at the distance d from the vehicle at `before`: 0.5, 0 (beyond), any (standing), t3;
+    # the fourth foot was measured at 0.1 s, so it moves only from `before` to `now`
+    t3 = 1.0 - math.hypot(8.0, 2.0) / 20.0
+    assert f0 == pytest.approx(np.array([[10.5, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0]]))
+    assert f1 == pytest.approx(np.array([[11.0, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0 - 0.4 * t3]]))
+    same0, same1 = moving_feet(feet, vel, stamps, before, now, 0.0)
+    assert same0 is same1 and same0 == pytest.approx(feet)  # distance 0: every object standing
+
+
+def test_a_car_driving_ahead_at_the_vehicles_speed_keeps_its_box() -> None:
+    """The vehicle drives 1.5 m and the car 6 m ahead drives the same: where it is at `now` is 1.5 m further,
+    so the box stays; taken as standing it would grow by 6 / 4.5."""
+    world, step = np.array([6.0, -1.0]), np.array([1.5, 0.0])
+    before, now = EgoPose(0.0, 0.0, 0.0, 0.0), EgoPose(0.1, 1.5, 0.0, 0.0)
+    b0 = _box_of(world, before)
+    mean = np.array([[b0[0] + b0[2] / 2, b0[1] + b0[3] / 2, b0[2], b0[3], 1.0, 2.0, 0.5, 0.5]])
+    moving = compensate(mean, world[None], CAM, before, now, (world + step)[None])
+    assert moving[0] == pytest.approx(mean[0], rel=1e-9)
+    standing = compensate(mean, world[None], CAM, before, now)
+    assert standing[0, 3] == pytest.approx(b0[3] * 6.0 / 4.5, rel=1e-9)
+
+
+@pytest.mark.parametrize("gain, one_track", [(0.2, True), (0.0, False)])
+def test_the_tracker_keeps_a_car_driving_ahead_only_with_its_ground_velocity(gain: float, one_track: bool) -> None:
+    """1.5 m per frame behind a car 6 m ahead, 1 m right, driving as fast: its box stays where it is. Taken as
+    standing for each step, it is predicted 1.33 times larger every frame and its track is lost every few
+    frames; with its ground velocity (learnt from its foot points) one track follows it, through two missed
+    detections too."""
+    world = np.array([6.0, -1.0])
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, temporal=False, min_hits=1,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0, safe_distance=100.0,
+                                    report_max_misses=0, ego_motion_velocity_gain=gain)
+    tracker = Tracker(cfg)
+    ids = set()
+    for k in range(14):
+        pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
+        box = _box_of(world + np.array([1.5 * k, 0.0]), pose)
+        dets = Detections(box[None], np.array([1.0])) if k not in (7, 8) else Detections.empty()
+        ids |= {o.track_id for o in tracker.step(FrameInput(dets, camera=CAM, ego_pose=pose))}
+    assert (ids == {1}) is one_track, ids

@@ -2,7 +2,7 @@
 
 The floors are the combined Kitti2DBox HOTA, MOTA and IDF1 of car and pedestrian over the ten shared sequences
 (docs/kitti.md, "Tracking results") minus 1 point, so a change that costs accuracy on real driving fails here
-(losing the cross-class suppression does: pedestrian HOTA 52.8 without it, 55.3 with it; so does losing the
+(losing the cross-class suppression does: pedestrian HOTA 53.0 without it, 55.3 with it; so does losing the
 pedestrian box-width correction: 42.9; the low-score extension is worth 0.2 car and 0.1 pedestrian HOTA, inside
 the margin, and is shown by test/core/test_tracker.py); raise them when the tracker gets better.
 """
@@ -17,9 +17,9 @@ from stmot_ros.kitti.results import write_kitti_results
 from stmot_ros.kitti.tracking import track_kitti_sequence
 
 REPO = Path(__file__).resolve().parents[2]
-# measured 2026-12-17 (`stmot track ../shared/kitti -o r --preset vehicle --config config/kitti_pointrcnn.yaml &&
+# measured 2026-12-18 (`stmot track ../shared/kitti -o r --preset vehicle --config config/kitti_pointrcnn.yaml &&
 # stmot eval --gt ../shared/kitti --results r`): class -> HOTA, MOTA, IDF1
-MEASURED = {"car": (72.9, 78.2, 86.9), "pedestrian": (55.3, 60.2, 75.9)}
+MEASURED = {"car": (73.1, 78.2, 87.0), "pedestrian": (55.3, 60.2, 75.9)}
 MARGIN = 1.0
 
 
