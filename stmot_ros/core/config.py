@@ -197,15 +197,16 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "shift alone."),
     "ego_motion_velocity_gain": FieldSpec(
         "With ego_motion_translation, each track's box foot moves over a step at its own ground velocity "
-        "instead of standing: the foot's displacement between associations over the time between them, "
-        "blended into the track's velocity with this weight per association; 0 takes every object as "
-        "standing. A car driving ahead at the vehicle's speed is otherwise predicted to come closer every "
-        "frame (docs/kitti.md).", 0.0, 1.0),
+        "instead of standing: the foot's displacement between associations over the time between them (the "
+        "first taken whole; one faster than 50 m/s is a jump of the box and ignored), blended into the "
+        "track's velocity with this weight per association; 0 takes every object as standing. Taken as "
+        "standing, a car driving ahead at the vehicle's speed is predicted to come closer every frame "
+        "(docs/kitti.md).", 0.0, 1.0),
     "ego_motion_velocity_distance": FieldSpec(
-        "Distance (m) from the vehicle within which a track's ground velocity is trusted: fully at the "
-        "vehicle, linearly less with distance, not from here on (a ground position's error grows as the "
-        "square of the distance; a far object's apparent motion is left to the Kalman velocity); 0 takes "
-        "every object as standing.", 0.0, 1000.0),
+        "Distance (m) from the vehicle, where the foot was measured, within which a track's ground velocity "
+        "is applied: fully at the vehicle, linearly less with distance, not from here on (a ground "
+        "position's error grows as the square of the distance; the rest of an object's apparent motion is "
+        "left to the Kalman velocity); 0 takes every object as standing.", 0.0, 1000.0),
     "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
                               1e-6, 10.0),
     "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),

@@ -7,9 +7,8 @@ ground is known (its last calibrated one, :attr:`Track.foot_xy`: eqs. 2-3, even 
 published position elsewhere, as the foot is what the box's bottom row shows) is taken as standing still for
 this one step: its foot point is projected from the previous pose and from the current one, and the track's
 box is moved by the difference and scaled, about its foot, by the ratio of the two depths (apparent size goes
-as 1 / depth); velocities scale with it. What remains for the filter is the object's own motion. Tracks
-without a world position (or whose foot does not project in front of the camera) get the heading term alone:
-turning by dpsi moves every column by about fx * dpsi.
+as 1 / depth); velocities scale with it. Tracks without a world position (or whose foot does not project in
+front of the camera) get the heading term alone: turning by dpsi moves every column by about fx * dpsi.
 
 A track that is not standing (a car ahead driving at the vehicle's speed) would, taken as standing, be
 predicted to grow and come closer with every step, by a factor of up to 1.4 a frame for a car a few metres
@@ -17,8 +16,11 @@ ahead; a missed detection then loses it. So each track also carries its foot's o
 over its associations (:func:`ground_velocity`), and the foot is moved by it over the step
 (:func:`moving_feet`). A ground position from one camera is good near the vehicle and poor far away (its
 error grows as the square of the distance), so the velocity is trusted fully at the vehicle and linearly less
-up to a distance, not at all beyond: there a moving object's apparent motion is small and the Kalman velocity
-follows it.
+up to a distance, not at all beyond (:func:`velocity_trust`, at the distance where the foot was measured):
+there the object counts as standing for the step and its Kalman velocity follows the rest of its image
+motion, as it does for every track without a ground velocity. Near the vehicle the Kalman velocity can also
+hold part of the motion that the ground velocity now explains, counting it twice until the filter's updates
+take it out (docs/kitti.md measures this and a correction that was tried).
 """
 from __future__ import annotations
 
@@ -28,11 +30,11 @@ import numpy as np
 
 from stmot_ros.core.calibration import CameraModel, EgoPose, wrap_angle
 
-__all__ = ["project_ground", "compensate", "ground_velocity", "moving_feet", "MAX_GROUND_SPEED"]
+__all__ = ["project_ground", "compensate", "ground_velocity", "velocity_trust", "moving_feet", "MAX_GROUND_SPEED"]
 
 MAX_GROUND_SPEED = 50.0
 """m/s: a foot step between two associations faster than this (180 km/h) is a jump of the box foot (a
-truncated or mismatched box), clipped to it."""
+truncated or mismatched box), not a motion: it leaves the velocity as it was."""
 
 
 def project_ground(points_base: np.ndarray, cam: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -59,32 +61,36 @@ def ground_velocity(velocity: np.ndarray | None, foot: np.ndarray | None, stamp:
                     new_foot: np.ndarray | None, new_stamp: float | None, gain: float) -> np.ndarray | None:
     """A track's foot ground velocity (2,) m/s in the odom frame after an association that measured its foot at
     ``new_foot`` at time ``new_stamp`` (s), the last one being ``foot`` at ``stamp``: the step's velocity
-    (clipped to :data:`MAX_GROUND_SPEED`), blended into ``velocity`` with ``gain`` (the first step is taken
-    whole). Unchanged when either foot or stamp is unknown, time did not advance, or ``gain`` is 0."""
+    blended into ``velocity`` with ``gain`` (the first step is taken whole). Unchanged when either foot or stamp
+    is unknown, time did not advance, ``gain`` is 0, or the step is faster than :data:`MAX_GROUND_SPEED` (a jump
+    of the box foot, not a motion)."""
     if gain <= 0.0 or foot is None or new_foot is None or stamp is None or new_stamp is None \
             or new_stamp <= stamp or not (np.isfinite(foot).all() and np.isfinite(new_foot).all()):
         return velocity
     step = (np.asarray(new_foot, dtype=np.float64) - foot) / (new_stamp - stamp)
-    speed = math.hypot(step[0], step[1])
-    if speed > MAX_GROUND_SPEED:
-        step *= MAX_GROUND_SPEED / speed
+    if math.hypot(step[0], step[1]) > MAX_GROUND_SPEED:
+        return velocity
     return step if velocity is None else velocity + gain * (step - velocity)
 
 
-def moving_feet(feet: np.ndarray, velocities: np.ndarray, stamps: np.ndarray, before: EgoPose, now: EgoPose,
-                distance: float) -> tuple[np.ndarray, np.ndarray]:
+def velocity_trust(distances: np.ndarray, limit: float) -> np.ndarray:
+    """How far a ground velocity is trusted at these distances (m) from the vehicle: 1 - d / ``limit``, 0 from
+    ``limit`` on and for unknown distances; 0 everywhere when ``limit`` is 0."""
+    d = np.asarray(distances, dtype=np.float64)
+    if limit <= 0.0:
+        return np.zeros_like(d)
+    return np.nan_to_num(np.clip(1.0 - d / limit, 0.0, 1.0))
+
+
+def moving_feet(feet: np.ndarray, velocities: np.ndarray, stamps: np.ndarray, trust: np.ndarray,
+                before: EgoPose, now: EgoPose) -> tuple[np.ndarray, np.ndarray]:
     """Where the feet (N, 2) measured at ``stamps`` (N,) s are at the stamps of ``before`` and ``now``, each
-    moving at its ground velocity (N, 2) m/s (NaN: standing), trusted by 1 - d / ``distance`` at its distance d
-    from the vehicle at ``before`` (0 beyond ``distance``; ``distance`` 0: every foot standing)."""
+    moving at ``trust`` (N,) times its ground velocity (N, 2) m/s (NaN: standing)."""
     feet = np.asarray(feet, dtype=np.float64).reshape(-1, 2)
-    vel = np.nan_to_num(np.asarray(velocities, dtype=np.float64).reshape(-1, 2))
-    if distance <= 0.0:
-        return feet, feet
-    d = np.hypot(feet[:, 0] - before.x, feet[:, 1] - before.y)
-    trust = np.nan_to_num(np.clip(1.0 - d / distance, 0.0, 1.0))
+    vel = np.nan_to_num(np.asarray(velocities, dtype=np.float64).reshape(-1, 2)) * \
+        np.asarray(trust, dtype=np.float64).reshape(-1, 1)
     stamps = np.asarray(stamps, dtype=np.float64).reshape(-1)
-    at = lambda t: feet + (trust * (t - stamps))[:, None] * vel  # noqa: E731
-    return at(before.t), at(now.t)
+    return (feet + (before.t - stamps)[:, None] * vel, feet + (now.t - stamps)[:, None] * vel)
 
 
 def compensate(mean: np.ndarray, world_xy: np.ndarray, cam: CameraModel, before: EgoPose,

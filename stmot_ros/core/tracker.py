@@ -45,7 +45,7 @@ from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, 
                                         within_safe_distance, world_positions_and_distances)
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, scale_widths, valid_mask
-from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet
+from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet, velocity_trust
 from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
@@ -264,15 +264,34 @@ class Tracker:
             return None
         if not cfg.ego_motion_translation:  # the heading term alone, for every track
             return lambda mean: compensate(mean, np.full((len(mean), 2), np.nan), cam, before, now)
-        nan2 = (np.nan, np.nan)
-        feet = np.array([t.foot_xy if t.foot_xy is not None else nan2 for t in self.tracks],
+        feet = np.array([t.foot_xy if t.foot_xy is not None else _NAN2 for t in self.tracks],
                         dtype=np.float64).reshape(-1, 2)
-        vel = np.array([t.foot_velocity if t.foot_velocity is not None else nan2 for t in self.tracks],
+        if cfg.ego_motion_velocity_gain <= 0.0 or cfg.ego_motion_velocity_distance <= 0.0:
+            return lambda mean: compensate(mean, feet, cam, before, now)  # every object standing
+        vel = np.array([t.foot_velocity if t.foot_velocity is not None else _NAN2 for t in self.tracks],
                        dtype=np.float64).reshape(-1, 2)
         stamps = np.array([t.world_pose.t if t.world_pose is not None else now.t for t in self.tracks],
                           dtype=np.float64)
-        feet0, feet1 = moving_feet(feet, vel, stamps, before, now, cfg.ego_motion_velocity_distance)
+        trust = np.array([self._trust(t) for t in self.tracks], dtype=np.float64)
+        feet0, feet1 = moving_feet(feet, vel, stamps, trust, before, now)
         return lambda mean: compensate(mean, feet0, cam, before, now, feet1)
+
+    def _trust(self, t: Track) -> float:
+        """How far the track's ground velocity is trusted: by the distance from the vehicle at which its foot
+        was measured (:func:`~stmot_ros.core.ego_motion.velocity_trust`)."""
+        if t.foot_xy is None or t.world_pose is None:
+            return 0.0
+        d = math.hypot(t.foot_xy[0] - t.world_pose.x, t.foot_xy[1] - t.world_pose.y)
+        return float(velocity_trust(np.array([d]), self.config.ego_motion_velocity_distance)[0])
+
+    def _learn_ground_velocity(self, t: Track, foot: np.ndarray | None) -> None:
+        """Update the track's ground velocity with its foot measured now (before ``foot_xy`` and ``world_pose``
+        are set to it); a frame without a foot on the ground forgets it."""
+        if foot is None or not np.isfinite(foot).all():
+            t.foot_velocity = None  # no foot to follow: start again from the next one
+            return
+        t.foot_velocity = ground_velocity(t.foot_velocity, t.foot_xy, _stamp(t.world_pose), foot,
+                                          _stamp(self._pose), self.config.ego_motion_velocity_gain)
 
     def _image_motion(self, frame: FrameInput, before: EgoPose | None) -> Callable[[np.ndarray], np.ndarray] | None:
         """Where the odometry tells nothing of the camera's motion since the last frame (pose ``before``): the
@@ -408,8 +427,7 @@ class Tracker:
             t.last_box = cand.dets.boxes[d]
             if cand.world_xy is not None:
                 foot = None if cand.foot_xy is None else cand.foot_xy[d]
-                t.foot_velocity = ground_velocity(t.foot_velocity, t.foot_xy, _stamp(t.world_pose), foot,
-                                                  _stamp(self._pose), self.config.ego_motion_velocity_gain)
+                self._learn_ground_velocity(t, foot)
                 t.world_xy, t.world_pose, t.world_box = cand.world_xy[d], self._pose, cand.dets.boxes[d]
                 t.foot_xy = foot
             if t.state is TrackState.TENTATIVE and self._confirmable(t):
@@ -529,7 +547,11 @@ class Tracker:
         return iter(self.tracks)
 
 
+_NAN2 = (np.nan, np.nan)
+
+
 def _stamp(pose: EgoPose | None) -> float | None:
+    """The pose's stamp (s), or None without a pose."""
     return None if pose is None else pose.t
 
 

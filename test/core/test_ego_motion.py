@@ -9,8 +9,8 @@ import pytest
 from stmot_ros.core.calibration import CameraModel, EgoPose, ground_points
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections
-from stmot_ros.core.ego_motion import (MAX_GROUND_SPEED, compensate, ground_velocity, moving_feet,
-                                       project_ground)
+from stmot_ros.core.ego_motion import (MAX_GROUND_SPEED, compensate, ground_velocity, moving_feet, project_ground,
+                                       velocity_trust)
 from stmot_ros.core.tracker import FrameInput, Tracker
 
 CAM = CameraModel.from_fov(640, 480, 90.0, mount_height=1.5, pitch=0.0)  # fx = fy = 320, cx 320, cy 240
@@ -94,28 +94,33 @@ def test_ground_velocity_by_hand() -> None:
     foot, new = np.array([0.0, 0.0]), np.array([1.5, 0.3])
     assert ground_velocity(None, foot, 0.0, new, 0.1, 0.2) == pytest.approx([15.0, 3.0])  # the first step whole
     assert ground_velocity(np.array([10.0, 0.0]), foot, 0.0, new, 0.1, 0.2) == pytest.approx([11.0, 0.6])
-    fast = ground_velocity(None, foot, 0.0, np.array([6.0, 8.0]), 0.1, 0.2)  # 100 m/s: clipped to 50 m/s
-    assert fast == pytest.approx([30.0, 40.0]) and MAX_GROUND_SPEED == 50.0
     kept = np.array([1.0, 2.0])
+    # a step of 100 m/s (over MAX_GROUND_SPEED, 50 m/s) is a jump of the box foot: the velocity stays
+    assert ground_velocity(kept, foot, 0.0, np.array([6.0, 8.0]), 0.1, 0.2) is kept and MAX_GROUND_SPEED == 50.0
+    assert ground_velocity(None, foot, 0.0, np.array([6.0, 8.0]), 0.1, 0.2) is None
     for args in [(None, 0.0, new, 0.1, 0.2), (foot, None, new, 0.1, 0.2), (foot, 0.0, None, 0.1, 0.2),
                  (foot, 0.1, new, 0.1, 0.2), (foot, 0.0, new, 0.1, 0.0), (foot, 0.0, np.array([np.nan, 0.0]), 0.1,
                                                                             0.2)]:
         assert ground_velocity(kept, *args) is kept, args  # unknown foot or stamp, no time, gain 0, NaN
 
 
-def test_moving_feet_trust_the_velocity_less_with_distance() -> None:
+def test_velocity_trust_falls_linearly_with_distance() -> None:
+    d = np.array([0.0, 5.0, 15.0, 20.0, 35.0, np.nan])
+    assert velocity_trust(d, 20.0) == pytest.approx([1.0, 0.75, 0.25, 0.0, 0.0, 0.0])
+    assert velocity_trust(d, 0.0) == pytest.approx(np.zeros(6))  # distance 0: no velocity trusted anywhere
+
+
+def test_moving_feet_move_each_foot_from_its_stamp_by_its_trusted_velocity() -> None:
     feet = np.array([[10.0, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0]])
     vel = np.array([[10.0, 0.0], [10.0, 0.0], [np.nan, np.nan], [0.0, -4.0]])
     stamps = np.array([0.0, 0.0, 0.0, 0.1])
+    trust = np.array([0.5, 0.0, 1.0, 0.75])
     before, now = EgoPose(0.1, 0.0, 0.0, 0.0), EgoPose(0.2, 1.0, 0.0, 0.0)
-    f0, f1 = moving_feet(feet, vel, stamps, before, now, 20.0)
-    # trust 1 - d / 20 at the distance d from the vehicle at `before`: 0.5, 0 (beyond), any (standing), t3;
-    # the fourth foot was measured at 0.1 s, so it moves only from `before` to `now`
-    t3 = 1.0 - math.hypot(8.0, 2.0) / 20.0
+    f0, f1 = moving_feet(feet, vel, stamps, trust, before, now)
+    # the first at 5 m/s from 0 s: 0.5 m at `before` (0.1 s), 1.0 m at `now`; the second untrusted, the third
+    # without a velocity (standing); the fourth measured at 0.1 s moves only from `before` to `now`, 3 m/s
     assert f0 == pytest.approx(np.array([[10.5, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0]]))
-    assert f1 == pytest.approx(np.array([[11.0, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 2.0 - 0.4 * t3]]))
-    same0, same1 = moving_feet(feet, vel, stamps, before, now, 0.0)
-    assert same0 is same1 and same0 == pytest.approx(feet)  # distance 0: every object standing
+    assert f1 == pytest.approx(np.array([[11.0, 0.0], [30.0, 0.0], [5.0, 0.0], [8.0, 1.7]]))
 
 
 def test_a_car_driving_ahead_at_the_vehicles_speed_keeps_its_box() -> None:
@@ -149,3 +154,57 @@ def test_the_tracker_keeps_a_car_driving_ahead_only_with_its_ground_velocity(gai
         dets = Detections(box[None], np.array([1.0])) if k not in (7, 8) else Detections.empty()
         ids |= {o.track_id for o in tracker.step(FrameInput(dets, camera=CAM, ego_pose=pose))}
     assert (ids == {1}) is one_track, ids
+
+
+def _two_frames_behind_a_car(speed: float = 15.0, ahead: float = 6.0) -> tuple[Tracker, np.ndarray, np.ndarray]:
+    """A tracker that has seen a car ``ahead`` m ahead, 1 m right, driving forward at ``speed`` m/s in frames 0
+    and 1 while the vehicle drives 15 m/s (its ground velocity learnt exactly from the two feet), its Kalman state
+    then set to frame 1's box with no velocity so that a prediction is the compensation alone; the car's world
+    position at frame 0 and its step per frame."""
+    world, step = np.array([ahead, -1.0]), np.array([0.1 * speed, 0.0])
+    cfg = preset("default").replace(adaptive_confidence=False, spatial=False, temporal=False, min_hits=1,
+                                    fast_confirm_quantile=1.0, report_score_quantile=0.0, safe_distance=100.0,
+                                    ego_motion_velocity_distance=1000.0)
+    tracker = Tracker(cfg)
+    for k in range(2):
+        pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
+        box = _box_of(world + k * step, pose)
+        tracker.step(FrameInput(Detections(box[None], np.array([1.0])), camera=CAM, ego_pose=pose))
+    assert tracker.tracks[0].foot_velocity == pytest.approx([speed, 0.0])
+    tracker.tracks[0].mean = np.array([box[0] + box[2] / 2, box[1] + box[3] / 2, box[2], box[3], 0, 0, 0, 0.0])
+    return tracker, world, step
+
+
+def _predicted_box(tracker: Tracker) -> np.ndarray:
+    x, y, w, h = tracker.tracks[0].mean[:4]
+    return np.array([x - w / 2, y - h / 2, w, h])
+
+
+def test_through_missed_frames_the_foot_moves_from_where_it_was_measured() -> None:
+    """Four frames without detections of a car 8 m ahead driving 5 m/s (the vehicle 15 m/s): each step moves the
+    foot from its measured position by the velocity times the time since that measurement (the stamp of its
+    pose), so the predicted box stays on the car (within 0.5 %, what a trust of 1 - 8/1000 leaves); moving it
+    one step from the measured foot every frame instead makes it 2 %, 9 % and 36 % too tall."""
+    tracker, world, step = _two_frames_behind_a_car(speed=5.0, ahead=8.0)
+    for k in (2, 3, 4, 5):
+        pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
+        tracker.step(FrameInput(Detections.empty(), camera=CAM, ego_pose=pose))
+        assert _predicted_box(tracker) == pytest.approx(_box_of(world + k * step, pose), rel=0.01)
+
+
+def test_a_gain_of_0_set_mid_stream_takes_every_object_as_standing() -> None:
+    tracker, world, _ = _two_frames_behind_a_car()
+    tracker.reconfigure(tracker.config.replace(ego_motion_velocity_gain=0.0))
+    before, now = EgoPose(0.1, 1.5, 0.0, 0.0), EgoPose(0.2, 3.0, 0.0, 0.0)
+    standing = compensate(tracker.tracks[0].mean[None], tracker.tracks[0].foot_xy[None], CAM, before, now)[0]
+    tracker.step(FrameInput(Detections.empty(), camera=CAM, ego_pose=now))
+    assert tracker.tracks[0].mean[:4] == pytest.approx(standing[:4])  # the learnt 15 m/s is not applied
+    assert _predicted_box(tracker)[3] == pytest.approx(_box_of(world + np.array([1.5, 0.0]), before)[3] * 6 / 4.5,
+                                                       rel=1e-6)
+
+
+def test_a_foot_off_the_ground_forgets_the_velocity() -> None:
+    tracker, _, _ = _two_frames_behind_a_car()
+    t = tracker.tracks[0]
+    tracker._learn_ground_velocity(t, np.array([np.nan, np.nan]))
+    assert t.foot_velocity is None
