@@ -112,9 +112,10 @@ def test_class_overrides_apply_to_their_class_only(tmp_path: Path) -> None:
 
 
 def test_a_files_class_overrides_section_is_merged_into_the_presets(tmp_path: Path) -> None:
-    """vehicle has {pedestrian: {min_hits: 3, report_max_misses: 2}}: a file's nested section adds to and changes
-    that class's settings and adds classes; a quoted string replaces the whole field; a bad setting in the section
-    is still named."""
+    """vehicle has {pedestrian: {min_hits: 3, report_max_misses: 2, report_max_misses_still: 2}, car:
+    {fast_confirm_quantile: 0.7}}: a file's nested section adds to and changes that class's settings and adds
+    classes, keeping the others; a quoted string replaces the whole field; a bad setting in the section is still
+    named."""
     path = tmp_path / "c.yaml"
     path.write_text("class_overrides:\n  pedestrian: {box_width_scale: 0.5, min_hits: 4}\n  cyclist: {max_age: 3}\n",
                     encoding="utf-8")
@@ -122,6 +123,7 @@ def test_a_files_class_overrides_section_is_merged_into_the_presets(tmp_path: Pa
     ped = cfg.for_class("pedestrian")
     assert (ped.box_width_scale, ped.min_hits, ped.report_max_misses) == (0.5, 4, 2)
     assert cfg.for_class("cyclist").max_age == 3 and cfg.for_class("car").box_width_scale == 1.0
+    assert cfg.for_class("car").fast_confirm_quantile == 0.7  # the preset's car section is kept
     path.write_text('class_overrides: "{pedestrian: {box_width_scale: 0.5}}"\n', encoding="utf-8")
     ped = load_config(path, base="vehicle").for_class("pedestrian")
     assert (ped.box_width_scale, ped.min_hits, ped.report_max_misses) == (0.5, 2, 0)  # the preset's own values

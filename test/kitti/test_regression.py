@@ -2,8 +2,8 @@
 
 The floors are the combined Kitti2DBox HOTA, MOTA and IDF1 of car and pedestrian over the ten shared sequences
 (docs/kitti.md, "Tracking results") minus 1 point, so a change that costs accuracy on real driving fails here
-(losing the cross-class suppression does: pedestrian HOTA 53.0 without it, 55.3 with it; so does losing the
-pedestrian box-width correction: 42.9; the low-score extension is worth 0.2 car and 0.1 pedestrian HOTA, inside
+(losing the cross-class suppression does: pedestrian HOTA 52.8 without it, 55.3 with it; so does losing the
+pedestrian box-width correction: 42.9; the low-score extension is worth 0.2 car and 0.3 pedestrian HOTA, inside
 the margin, and is shown by test/core/test_tracker.py); raise them when the tracker gets better.
 """
 from __future__ import annotations
