@@ -4,10 +4,10 @@ Beyond the paper. Between two frames the vehicle turns and drives; a constant-ve
 coordinates cannot follow what that does to a box (a parked car ahead grows and slides outwards faster the
 closer it comes). Given the camera model and the ego poses of both frames, every track whose box foot on the
 ground is known (its last calibrated one, :attr:`Track.foot_xy`: eqs. 2-3, even where ``size_priors`` puts the
-published position elsewhere, as the foot is what the box's bottom row shows) is taken as standing still for
-this one step: its foot point is projected from the previous pose and from the current one, and the track's
-box is moved by the difference and scaled, about its foot, by the ratio of the two depths (apparent size goes
-as 1 / depth); velocities scale with it. Tracks without a world position (or whose foot does not project in
+published position elsewhere, as the foot is what the box's bottom row shows) has its foot point placed where
+it is at the previous pose and at the current one (standing, or moved by its trusted ground velocity, below)
+and projected from each: the track's box is moved by the difference and scaled, about its foot, by the ratio
+of the two depths (apparent size goes as 1 / depth); velocities scale with it. Tracks without a world position (or whose foot does not project in
 front of the camera) get the heading term alone: turning by dpsi moves every column by about fx * dpsi.
 
 A track that is not standing (a car ahead driving at the vehicle's speed) would, taken as standing, be

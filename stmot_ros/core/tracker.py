@@ -270,25 +270,21 @@ class Tracker:
             return lambda mean: compensate(mean, feet, cam, before, now)  # every object standing
         vel = np.array([t.foot_velocity if t.foot_velocity is not None else _NAN2 for t in self.tracks],
                        dtype=np.float64).reshape(-1, 2)
+        # each velocity trusted by the distance from the vehicle at which its foot was measured (NaN: none)
+        measured_at = np.array([(t.world_pose.x, t.world_pose.y) if t.world_pose is not None else _NAN2
+                                for t in self.tracks], dtype=np.float64).reshape(-1, 2)
+        trust = velocity_trust(np.hypot(*(feet - measured_at).T), cfg.ego_motion_velocity_distance)
         stamps = np.array([t.world_pose.t if t.world_pose is not None else now.t for t in self.tracks],
                           dtype=np.float64)
-        trust = np.array([self._trust(t) for t in self.tracks], dtype=np.float64)
         feet0, feet1 = moving_feet(feet, vel, stamps, trust, before, now)
         return lambda mean: compensate(mean, feet0, cam, before, now, feet1)
 
-    def _trust(self, t: Track) -> float:
-        """How far the track's ground velocity is trusted: by the distance from the vehicle at which its foot
-        was measured (:func:`~stmot_ros.core.ego_motion.velocity_trust`)."""
-        if t.foot_xy is None or t.world_pose is None:
-            return 0.0
-        d = math.hypot(t.foot_xy[0] - t.world_pose.x, t.foot_xy[1] - t.world_pose.y)
-        return float(velocity_trust(np.array([d]), self.config.ego_motion_velocity_distance)[0])
-
     def _learn_ground_velocity(self, t: Track, foot: np.ndarray | None) -> None:
         """Update the track's ground velocity with its foot measured now (before ``foot_xy`` and ``world_pose``
-        are set to it); a frame without a foot on the ground forgets it."""
-        if foot is None or not np.isfinite(foot).all():
-            t.foot_velocity = None  # no foot to follow: start again from the next one
+        are set to it); a frame without a foot on the ground forgets it, and so does a gain of 0 (a velocity
+        learnt before would be stale when the gain is raised again)."""
+        if foot is None or not np.isfinite(foot).all() or self.config.ego_motion_velocity_gain <= 0.0:
+            t.foot_velocity = None  # no foot to follow, or not learning: start again from the next one
             return
         t.foot_velocity = ground_velocity(t.foot_velocity, t.foot_xy, _stamp(t.world_pose), foot,
                                           _stamp(self._pose), self.config.ego_motion_velocity_gain)

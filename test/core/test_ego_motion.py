@@ -156,7 +156,8 @@ def test_the_tracker_keeps_a_car_driving_ahead_only_with_its_ground_velocity(gai
     assert (ids == {1}) is one_track, ids
 
 
-def _two_frames_behind_a_car(speed: float = 15.0, ahead: float = 6.0) -> tuple[Tracker, np.ndarray, np.ndarray]:
+def _two_frames_behind_a_car(speed: float = 15.0, ahead: float = 6.0,
+                             distance: float = 1000.0) -> tuple[Tracker, np.ndarray, np.ndarray]:
     """A tracker that has seen a car ``ahead`` m ahead, 1 m right, driving forward at ``speed`` m/s in frames 0
     and 1 while the vehicle drives 15 m/s (its ground velocity learnt exactly from the two feet), its Kalman state
     then set to frame 1's box with no velocity so that a prediction is the compensation alone; the car's world
@@ -164,7 +165,7 @@ def _two_frames_behind_a_car(speed: float = 15.0, ahead: float = 6.0) -> tuple[T
     world, step = np.array([ahead, -1.0]), np.array([0.1 * speed, 0.0])
     cfg = preset("default").replace(adaptive_confidence=False, spatial=False, temporal=False, min_hits=1,
                                     fast_confirm_quantile=1.0, report_score_quantile=0.0, safe_distance=100.0,
-                                    ego_motion_velocity_distance=1000.0)
+                                    ego_motion_velocity_distance=distance)
     tracker = Tracker(cfg)
     for k in range(2):
         pose = EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
@@ -192,6 +193,26 @@ def test_through_missed_frames_the_foot_moves_from_where_it_was_measured() -> No
         assert _predicted_box(tracker) == pytest.approx(_box_of(world + k * step, pose), rel=0.01)
 
 
+def test_the_velocity_is_trusted_by_the_distance_at_which_the_foot_was_measured() -> None:
+    """At the default 20 m: the car 8 m ahead (7.07 m from the vehicle at frame 1, where its foot was measured)
+    moves at 1 - 7.07 / 20 of its 5 m/s through four missed frames, though it comes 1 m closer every frame:
+    the prediction is the compensation with that one trust, step after step."""
+    tracker, _, _ = _two_frames_behind_a_car(speed=5.0, ahead=8.0, distance=20.0)
+    t = tracker.tracks[0]
+    foot, mean = t.foot_xy.copy(), t.mean.copy()
+    trust = 1.0 - math.hypot(8.5 - 1.5, -1.0) / 20.0
+    assert foot == pytest.approx([8.5, -1.0])
+
+    def at(stamp: float) -> np.ndarray:  # the foot measured at 0.1 s, moving at the trusted velocity
+        return (foot + trust * (stamp - 0.1) * np.array([5.0, 0.0]))[None]
+
+    for k in (2, 3, 4, 5):
+        before, now = EgoPose(0.1 * (k - 1), 1.5 * (k - 1), 0.0, 0.0), EgoPose(0.1 * k, 1.5 * k, 0.0, 0.0)
+        mean = compensate(mean[None], at(before.t), CAM, before, now, at(now.t))[0]
+        tracker.step(FrameInput(Detections.empty(), camera=CAM, ego_pose=now))
+        assert tracker.tracks[0].mean[:4] == pytest.approx(mean[:4], rel=1e-9)
+
+
 def test_a_gain_of_0_set_mid_stream_takes_every_object_as_standing() -> None:
     tracker, world, _ = _two_frames_behind_a_car()
     tracker.reconfigure(tracker.config.replace(ego_motion_velocity_gain=0.0))
@@ -201,6 +222,9 @@ def test_a_gain_of_0_set_mid_stream_takes_every_object_as_standing() -> None:
     assert tracker.tracks[0].mean[:4] == pytest.approx(standing[:4])  # the learnt 15 m/s is not applied
     assert _predicted_box(tracker)[3] == pytest.approx(_box_of(world + np.array([1.5, 0.0]), before)[3] * 6 / 4.5,
                                                        rel=1e-6)
+    t = tracker.tracks[0]
+    tracker._learn_ground_velocity(t, t.foot_xy + 1.5)
+    assert t.foot_velocity is None  # not learning: the old velocity is forgotten, not kept for later
 
 
 def test_a_foot_off_the_ground_forgets_the_velocity() -> None:
