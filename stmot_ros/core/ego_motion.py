@@ -7,8 +7,9 @@ ground is known (its last calibrated one, :attr:`Track.foot_xy`: eqs. 2-3, even 
 published position elsewhere, as the foot is what the box's bottom row shows) has its foot point placed where
 it is at the previous pose and at the current one (standing, or moved by its trusted ground velocity, below)
 and projected from each: the track's box is moved by the difference and scaled, about its foot, by the ratio
-of the two depths (apparent size goes as 1 / depth); velocities scale with it. Tracks without a world position (or whose foot does not project in
-front of the camera) get the heading term alone: turning by dpsi moves every column by about fx * dpsi.
+of the two depths (apparent size goes as 1 / depth); velocities scale with it. Tracks without a world position
+(or whose foot does not project in front of the camera) get the heading term alone: turning by dpsi moves every
+column by about fx * dpsi.
 
 A track that is not standing (a car ahead driving at the vehicle's speed) would, taken as standing, be
 predicted to grow and come closer with every step, by a factor of up to 1.4 a frame for a car a few metres
