@@ -270,13 +270,12 @@ class Tracker:
             return lambda mean: compensate(mean, feet, cam, before, now)  # every object standing
         vel = np.array([t.foot_velocity if t.foot_velocity is not None else _NAN2 for t in self.tracks],
                        dtype=np.float64).reshape(-1, 2)
-        # each velocity trusted by the distance from the vehicle at which its foot was measured (NaN: none)
-        measured_at = np.array([(t.world_pose.x, t.world_pose.y) if t.world_pose is not None else _NAN2
-                                for t in self.tracks], dtype=np.float64).reshape(-1, 2)
-        trust = velocity_trust(np.hypot(*(feet - measured_at).T), cfg.ego_motion_velocity_distance)
-        stamps = np.array([t.world_pose.t if t.world_pose is not None else now.t for t in self.tracks],
-                          dtype=np.float64)
-        feet0, feet1 = moving_feet(feet, vel, stamps, trust, before, now)
+        # the pose (x, y, t) at which each foot was measured: its velocity is trusted by the distance from the
+        # vehicle there and moves it from that stamp (no pose: no trust)
+        measured = np.array([(t.world_pose.x, t.world_pose.y, t.world_pose.t) if t.world_pose is not None
+                             else (np.nan, np.nan, now.t) for t in self.tracks], dtype=np.float64).reshape(-1, 3)
+        trust = velocity_trust(np.hypot(*(feet - measured[:, :2]).T), cfg.ego_motion_velocity_distance)
+        feet0, feet1 = moving_feet(feet, vel, measured[:, 2], trust, before, now)
         return lambda mean: compensate(mean, feet0, cam, before, now, feet1)
 
     def _learn_ground_velocity(self, t: Track, foot: np.ndarray | None) -> None:
