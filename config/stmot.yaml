@@ -92,8 +92,10 @@ stmot_node:
     # std_position: 0.02
     # Kalman process std of velocity, fraction of box height per frame.
     # std_velocity: 0.004
-    # Kalman measurement std, fraction of box height.
+    # Kalman measurement std of a detection's centre, and of its width and height unless the camera stands still (std_measurement_size_still), fraction of box height.
     # std_measurement: 0.15
+    # While the camera stands still (see still_camera_motion), the Kalman measurement std of a detection's width and height, fraction of box height (std_measurement applies to them otherwise): a detector places a box's centre more steadily than its extent, and without the camera's motion a box's size changes slowly, so the filtered size follows each detection less than the filtered position does (SORT weighs box scale likewise). A moving camera grows and shrinks boxes from frame to frame.
+    # std_measurement_size_still: 0.45
     # Search circle radius when just associated, in predicted box heights.
     # search_radius_base: 1.5
     # Growth of the search radius per unassociated frame, in box heights.

@@ -67,6 +67,7 @@ class TrackerConfig:
     std_position: float = 0.02
     std_velocity: float = 0.004
     std_measurement: float = 0.15
+    std_measurement_size_still: float = 0.45
     # 4. search area: radius = (base + growth * N) * predicted box height, capped at radius_max * height
     search_radius_base: float = 1.5
     search_radius_growth: float = 0.25
@@ -210,7 +211,16 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "std_position": FieldSpec("Kalman process/initial std of position and size, as a fraction of box height.",
                               1e-6, 10.0),
     "std_velocity": FieldSpec("Kalman process std of velocity, fraction of box height per frame.", 1e-6, 10.0),
-    "std_measurement": FieldSpec("Kalman measurement std, fraction of box height.", 1e-6, 10.0),
+    "std_measurement": FieldSpec("Kalman measurement std of a detection's centre, and of its width and height "
+                                 "unless the camera stands still (std_measurement_size_still), fraction of box "
+                                 "height.", 1e-6, 10.0),
+    "std_measurement_size_still": FieldSpec(
+        "While the camera stands still (see still_camera_motion), the Kalman measurement std of a detection's "
+        "width and height, fraction of box height (std_measurement applies to them otherwise): a detector "
+        "places a box's centre more steadily than its extent, and without the camera's motion a box's size "
+        "changes slowly, so the filtered size follows each detection less than the filtered position does "
+        "(SORT weighs box scale likewise). A moving camera grows and shrinks boxes from frame to frame.",
+        1e-6, 10.0),
     "search_radius_base": FieldSpec("Search circle radius when just associated, in predicted box heights.",
                                     0.0, 100.0),
     "search_radius_growth": FieldSpec("Growth of the search radius per unassociated frame, in box heights.",
@@ -450,6 +460,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "std_position": 0.02,
         "std_velocity": 0.004,
         "std_measurement": 0.15,
+        "std_measurement_size_still": 0.15,
         "search_radius_base": 1.5,
         "search_radius_growth": 0.25,
         "search_radius_max": 3.0,

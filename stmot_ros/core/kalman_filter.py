@@ -2,7 +2,8 @@
 
 State (8): centre x, centre y, width, height (pixels) and their velocities (pixels per frame). Measurement (4):
 centre x, centre y, width, height. Process and measurement noise are proportional to the box height (as in
-DeepSORT), so one setting serves near and far objects. All functions take and return arrays and are batched over
+DeepSORT), so one setting serves near and far objects; the measured size has its own noise, since a detector
+places a box's centre more steadily than its extent (SORT gives scale and aspect ten times the variance). All functions take and return arrays and are batched over
 a leading track axis: ``mean`` (N, 8), ``cov`` (N, 8, 8); tracks own their state.
 
 The paper says only "Kalman filter predicts location"; choosing (w, h) rather than SORT's (area, aspect) keeps
@@ -29,11 +30,13 @@ _H = np.eye(NDIM, 2 * NDIM)
 
 @dataclass(frozen=True)
 class KalmanParams:
-    """Noise scales as fractions of the box height (position/size, velocity per frame, measurement)."""
+    """Noise scales as fractions of the box height (position/size, velocity per frame, measured centre,
+    measured width and height; the last defaults to the centre's)."""
 
     std_position: float
     std_velocity: float
     std_measurement: float
+    std_measurement_size: float | None = None
 
 
 def tlwh_to_xywh(boxes: np.ndarray) -> np.ndarray:
@@ -81,7 +84,8 @@ def predict(mean: np.ndarray, cov: np.ndarray, p: KalmanParams) -> tuple[np.ndar
 
 def project(mean: np.ndarray, cov: np.ndarray, p: KalmanParams) -> tuple[np.ndarray, np.ndarray]:
     """Measurement-space mean (N, 4) and covariance (N, 4, 4) = H P H^T + R."""
-    std = p.std_measurement * mean[:, 3:4] * np.ones((1, NDIM))
+    size = p.std_measurement if p.std_measurement_size is None else p.std_measurement_size
+    std = mean[:, 3:4] * np.array([[p.std_measurement, p.std_measurement, size, size]])
     s = cov[:, :NDIM, :NDIM].copy()
     idx = np.arange(NDIM)
     s[:, idx, idx] += std**2

@@ -12,6 +12,9 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
 * camera-motion compensation from the images (``image_motion_compensation``) where the odometry does not give
   the motion (no camera model or ego pose, or a pose that did not change): the predicted boxes moved by the
   camera's motion between frames (:mod:`camera_motion`);
+* while the images show the camera standing still, the Kalman filter takes a detection's width and height as
+  measured less steadily than its centre (``std_measurement_size_still``), so the reported size follows the
+  detector's jitter less;
 * ``box_width_scale``: detection boxes narrowed (or widened) about their centres before NMS, for a detector whose
   boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
@@ -30,6 +33,7 @@ tracker's results are the same.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -123,7 +127,7 @@ class Tracker:
 
     def __init__(self, config: TrackerConfig) -> None:
         self.config = config
-        self._kalman = kf.KalmanParams(config.std_position, config.std_velocity, config.std_measurement)
+        self._kalman, self._kalman_still = _kalman_params(config)
         self.stage_seconds: dict[str, float] = {s: 0.0 for s in STAGES}
         self.reset()
 
@@ -135,7 +139,7 @@ class Tracker:
         """
         self.learn()  # the last frame's learning under the settings it was matched with
         old, self.config = self.config, config
-        self._kalman = kf.KalmanParams(config.std_position, config.std_velocity, config.std_measurement)
+        self._kalman, self._kalman_still = _kalman_params(config)
         layout = ("hist_bins_hue", "hist_bins_sat", "hist_bins_val", "hist_stripes", "ilda_components",
                   "ilda_regularization", "score_window", "flow_width", "feature_history", "hof_bins")
         if any(getattr(old, k) != getattr(config, k) for k in layout):
@@ -410,7 +414,8 @@ class Tracker:
             di = np.concatenate([di, second[1][second[0].matches[:, 1]]])
         if not len(ti):
             return
-        mean, cov = kf.update(pred.mean[ti], pred.cov[ti], kf.tlwh_to_xywh(cand.dets.boxes[di]), self._kalman)
+        mean, cov = kf.update(pred.mean[ti], pred.cov[ti], kf.tlwh_to_xywh(cand.dets.boxes[di]),
+                              self._kalman_still if self._camera_still else self._kalman)
         scores = cand.dets.scores[di].tolist()
         for k, (i, d) in enumerate(zip(ti.tolist(), di.tolist())):
             t = self.tracks[i]
@@ -543,6 +548,12 @@ class Tracker:
 
 
 _NAN2 = (np.nan, np.nan)
+
+
+def _kalman_params(cfg: TrackerConfig) -> tuple[kf.KalmanParams, kf.KalmanParams]:
+    """The filter's noise while the camera moves (or its motion is unknown) and while it stands still."""
+    moving = kf.KalmanParams(cfg.std_position, cfg.std_velocity, cfg.std_measurement)
+    return moving, dataclasses.replace(moving, std_measurement_size=cfg.std_measurement_size_still)
 
 
 def _stamp(pose: EgoPose | None) -> float | None:

@@ -53,6 +53,7 @@ def test_the_paper_preset_takes_the_papers_steps_literally() -> None:
                  "report_score_quantile": 0.0, "report_max_misses": 0, "report_detection_box": False,
                  "output_lag": 0, "class_overrides": ""}
     assert {k: getattr(p, k) for k in additions} == additions
+    assert p.std_measurement_size_still == p.std_measurement  # one measurement noise, whatever the camera does
     assert preset("default").association_rule == "gate"
 
 

@@ -53,6 +53,25 @@ def test_update_matches_formula() -> None:
     assert np.allclose(new_cov[0], exp_cov)
 
 
+def test_the_measured_size_has_its_own_noise() -> None:
+    """R = diag((0.1 h)^2, (0.1 h)^2, (0.3 h)^2, (0.3 h)^2) with std_measurement_size 0.3: S = P + R, and the
+    update moves the size by the smaller gain it gives."""
+    p = kf.KalmanParams(std_position=0.05, std_velocity=0.01, std_measurement=0.1, std_measurement_size=0.3)
+    mean = np.array([[100.0, 50.0, 20.0, 40.0, 0.0, 0.0, 0.0, 0.0]])
+    cov = (np.eye(8) * 16.0)[None]
+    z_mean, s = kf.project(mean, cov, p)
+    assert np.allclose(z_mean[0], [100, 50, 20, 40])
+    assert np.allclose(np.diag(s[0]), [16 + 16, 16 + 16, 16 + 144, 16 + 144])
+    new_mean, _ = kf.update(mean, cov, np.array([[104.0, 50.0, 24.0, 44.0]]), p)
+    # gains 16 / 32 for the centre, 16 / 160 for the size
+    assert np.allclose(new_mean[0, :4], [102.0, 50.0, 20.4, 40.4])
+    same, _ = kf.update(mean, cov, np.array([[104.0, 50.0, 24.0, 44.0]]),
+                        kf.KalmanParams(0.05, 0.01, 0.1, std_measurement_size=0.1))
+    assert np.allclose(same[0, :4], [102.0, 50.0, 22.0, 42.0])  # as without its own size noise
+    plain, _ = kf.update(mean, cov, np.array([[104.0, 50.0, 24.0, 44.0]]), P)
+    assert np.allclose(plain, same)
+
+
 def test_batched_equals_one_by_one() -> None:
     means = np.array([[10.0, 10, 5, 10, 1, 0, 0, 0], [50.0, 80, 20, 40, 0, 2, 0, 0]])
     covs = np.stack([np.eye(8) * 3, np.eye(8) * 7])
