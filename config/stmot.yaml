@@ -94,7 +94,7 @@ stmot_node:
     # std_velocity: 0.004
     # Kalman measurement std of a detection's centre, and of its width and height unless the camera stands still (std_measurement_size_still), fraction of box height.
     # std_measurement: 0.15
-    # While the camera stands still (see still_camera_motion), the Kalman measurement std of a detection's width and height, fraction of box height (std_measurement applies to them otherwise): a detector places a box's centre more steadily than its extent, and without the camera's motion a box's size changes slowly, so the filtered size follows each detection less than the filtered position does (SORT weighs box scale likewise). A moving camera grows and shrinks boxes from frame to frame.
+    # While the camera stands still (see still_camera_motion), the Kalman measurement std of a detection's width and height, fraction of box height (std_measurement applies to them otherwise): a detector may place a box's centre more steadily than its extent, and on a standing camera most boxes (people walking) change size slowly, so a larger value lets the filtered size follow each detection less than the filtered position does. A moving camera grows and shrinks boxes from frame to frame, and so do objects driving towards or away from it; the vehicle preset keeps std_measurement.
     # std_measurement_size_still: 0.45
     # Search circle radius when just associated, in predicted box heights.
     # search_radius_base: 1.5
@@ -164,7 +164,7 @@ stmot_node:
     # report_max_misses: 2
     # While the camera stands still (see still_camera_motion), confirmed tracks are reported with their predicted box for up to this many unassociated frames instead of report_max_misses (the per-association limit still applies): in a standing scene a missed object is mostly occluded, not gone.
     # report_max_misses_still: 6
-    # The camera counts as standing still in a frame when its motion estimated from the images (image_motion_compensation) moves no image corner by more than this fraction of the image height; without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still.
+    # The camera counts as standing still in a frame when its motion estimated from the images (image_motion_compensation) moves no image corner by more than this fraction of the image height; without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still. While still, report_max_misses_still and std_measurement_size_still apply.
     # still_camera_motion: 0.005
     # A confirmed track is reported through at most this many unassociated frames per association it has had (rounded down, and never more than report_max_misses, or report_max_misses_still while the camera stands still): a long-established track is bridged longer than a young one, which is more often a false detection; 0 applies report_max_misses to every track.
     # report_misses_per_hit: 0.25

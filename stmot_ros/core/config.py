@@ -216,10 +216,11 @@ FIELD_SPECS: dict[str, FieldSpec] = {
                                  "height.", 1e-6, 10.0),
     "std_measurement_size_still": FieldSpec(
         "While the camera stands still (see still_camera_motion), the Kalman measurement std of a detection's "
-        "width and height, fraction of box height (std_measurement applies to them otherwise): a detector "
-        "places a box's centre more steadily than its extent, and without the camera's motion a box's size "
-        "changes slowly, so the filtered size follows each detection less than the filtered position does "
-        "(SORT weighs box scale likewise). A moving camera grows and shrinks boxes from frame to frame.",
+        "width and height, fraction of box height (std_measurement applies to them otherwise): a detector may "
+        "place a box's centre more steadily than its extent, and on a standing camera most boxes (people "
+        "walking) change size slowly, so a larger value lets the filtered size follow each detection less than "
+        "the filtered position does. A moving camera grows and shrinks boxes from frame to frame, and so do "
+        "objects driving towards or away from it; the vehicle preset keeps std_measurement.",
         1e-6, 10.0),
     "search_radius_base": FieldSpec("Search circle radius when just associated, in predicted box heights.",
                                     0.0, 100.0),
@@ -278,7 +279,8 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "still_camera_motion": FieldSpec(
         "The camera counts as standing still in a frame when its motion estimated from the images "
         "(image_motion_compensation) moves no image corner by more than this fraction of the image height; "
-        "without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still.",
+        "without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still. "
+        "While still, report_max_misses_still and std_measurement_size_still apply.",
         0.0, 1.0),
     "report_misses_per_hit": FieldSpec(
         "A confirmed track is reported through at most this many unassociated frames per association it has had "
@@ -431,6 +433,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "class_nms_iou": 0.5,  # a cyclist reported as a pedestrian too is one object (docs/kitti.md)
         "std_position": 0.05,
         "std_velocity": 0.05,
+        # a standing vehicle's neighbours drive towards and away from it: their boxes grow and shrink as on a
+        # moving camera, so the size follows the detections while the vehicle stands too (not measured: no
+        # standing drive with images is shared; on every frame of KITTI, 0.45 costs cars 0.6 HOTA)
+        "std_measurement_size_still": 0.15,
         "min_hits": 2,
         "high_score_quantile": 0.0,
         "low_score_quantile": 0.0,

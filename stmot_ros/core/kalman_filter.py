@@ -2,9 +2,10 @@
 
 State (8): centre x, centre y, width, height (pixels) and their velocities (pixels per frame). Measurement (4):
 centre x, centre y, width, height. Process and measurement noise are proportional to the box height (as in
-DeepSORT), so one setting serves near and far objects; the measured size has its own noise, since a detector
-places a box's centre more steadily than its extent (SORT gives scale and aspect ten times the variance). All functions take and return arrays and are batched over
-a leading track axis: ``mean`` (N, 8), ``cov`` (N, 8, 8); tracks own their state.
+DeepSORT), so one setting serves near and far objects. The measured size may have a noise of its own
+(``std_measurement_size``; the tracker uses it while the camera stands still), since a detector may place a
+box's centre more steadily than its extent. All functions take and return arrays and are batched over a
+leading track axis: ``mean`` (N, 8), ``cov`` (N, 8, 8); tracks own their state.
 
 The paper says only "Kalman filter predicts location"; choosing (w, h) rather than SORT's (area, aspect) keeps
 the update linear in what the detector measures.

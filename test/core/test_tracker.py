@@ -8,6 +8,7 @@ import pytest
 
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections, iou_matrix
+from stmot_ros.core.multiclass import MultiClassTracker
 from stmot_ros.core.tracker import FrameInput, Tracker, report_misses
 
 H, W = 240, 480
@@ -462,25 +463,33 @@ def test_in_a_standing_scene_a_long_track_is_bridged_longer(still_camera_motion:
 
 def test_in_a_standing_scene_the_filtered_size_follows_the_detections_less() -> None:
     """The detector's box height jitters (80 / 96 px) about a walking target: while the images show the camera
-    standing still, the size is measured with std_measurement_size_still (0.45 of the height), so the reported
-    height swings less than with the moving camera's std_measurement (0.15: still_camera_motion 0, never still);
-    the centre is filtered alike. With std_measurement_size_still 0.15 the standing camera's boxes are the
-    moving one's."""
+    standing still (every frame but the first, which has no estimate), the size is measured with
+    std_measurement_size_still (0.45 of the height), so the reported height swings less than with the moving
+    camera's std_measurement (0.15: still_camera_motion 0, never still); the centre is filtered alike. With
+    std_measurement_size_still 0.15 (set from the start, or by reconfigure) the standing camera's boxes are the
+    moving one's, and the node's multi-class tracker gives the same boxes as the tracker."""
     base = preset("default").replace(adaptive_confidence=False)
     assert (base.std_measurement, base.std_measurement_size_still) == (0.15, 0.45)
     scene = _scene(30, speed=2.0)
 
-    def boxes(cfg: Any) -> np.ndarray:
-        tracker, out = Tracker(cfg), []
+    def boxes(tracker: Any) -> np.ndarray:
+        out = []
         for k, (img, truth) in enumerate(scene):
             box = truth[:1].copy()
             box[0, 3] = 80.0 if k % 2 == 0 else 96.0
             reported = tracker.step(FrameInput(Detections(box, np.array([50.0])), img))
             out.append(reported[0].box if reported else np.full(4, np.nan))
-        return np.array(out)[10:]
+        return np.array(out)
 
-    still, moving = boxes(base), boxes(base.replace(still_camera_motion=0.0))
-    swing = lambda b: np.abs(np.diff(b[:, 3])).mean()  # noqa: E731
+    still, moving = boxes(Tracker(base)), boxes(Tracker(base.replace(still_camera_motion=0.0)))
+    swing = lambda b: np.abs(np.diff(b[10:, 3])).mean()  # noqa: E731
     assert swing(still) < 0.75 * swing(moving)  # 1.3 against 2.1 px a frame
     assert np.abs((still[:, 0] + still[:, 2] / 2) - (moving[:, 0] + moving[:, 2] / 2)).max() < 0.5
-    assert np.array_equal(boxes(base.replace(std_measurement_size_still=0.15)), moving)
+    # the second frame is the first the camera counts as still, and its own estimate decides the noise
+    assert np.array_equal(still[0], moving[0]) and abs(still[1, 3] - moving[1, 3]) > 1.0
+    same = base.replace(std_measurement_size_still=0.15)
+    assert np.array_equal(boxes(Tracker(same)), moving)
+    reconfigured = Tracker(base)
+    reconfigured.reconfigure(same)
+    assert np.array_equal(boxes(reconfigured), moving)
+    assert np.allclose(boxes(MultiClassTracker(base)), still)
