@@ -1,8 +1,8 @@
 """The online spatiotemporal tracker: one :meth:`Tracker.step` per frame, as named steps.
 
-clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes) -> update -> spawn -> retire
--> report -> learn. Each step is a function of its own module (see the package docstring); this module only orders them
-and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
+clean -> calibrate -> predict -> features -> gate -> score -> assign (two passes) -> update -> leave -> spawn
+-> retire -> report -> learn. Each step is a function of its own module (docs/tracker.md lists them); this module
+only orders them and owns the tracks. Boxes are tlwh pixels at the edges, xywh inside the Kalman state.
 
 Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in docs/results.md's ablation):
 * a motion term, the IoU of the Kalman-predicted box with the detection, fused with the two feature terms;
@@ -41,20 +41,18 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from stmot_ros.core import camera_motion
+from stmot_ros.core import camera_motion, safe_exit
 from stmot_ros.core import kalman_filter as kf
-from stmot_ros.core.appearance import color_histograms, cosine_similarity
-from stmot_ros.core.association import Assignment, assign, fuse
-from stmot_ros.core.calibration import (CalibrationError, CameraModel, EgoPose, crossing_fraction,
-                                        within_safe_distance, world_positions_and_distances)
+from stmot_ros.core.appearance import color_histograms
+from stmot_ros.core.association import Assignment, assign
+from stmot_ros.core.calibration import CameraModel, EgoPose, within_safe_distance, world_positions_and_distances
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, scale_widths, valid_mask
 from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet, velocity_trust
 from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
-from stmot_ros.core.optical_flow import (FlowField, bhattacharyya_similarity, grid_scale, horn_schunck,
-                                         to_flow_grey)
-from stmot_ros.core.search_area import in_search_area, search_radii
+from stmot_ros.core.optical_flow import FlowField, grid_scale, horn_schunck, to_flow_grey
+from stmot_ros.core.similarity import fused_similarity
 from stmot_ros.core.track import FeatureModel, Track, TrackExit, TrackOutput, TrackSnapshot, TrackState
 
 STAGES = ("clean", "predict", "flow", "features", "assignment", "update")
@@ -372,34 +370,22 @@ class Tracker:
         return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx), learn
 
     def _similarity(self, cand: _Candidates, det_idx: np.ndarray, pred: _Predicted) -> np.ndarray:
-        """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4)."""
+        """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4): the tracks' feature models
+        gathered for :func:`similarity.fused_similarity`."""
         cfg = self.config
-        n, m = len(self.tracks), len(det_idx)
-        if n == 0 or m == 0:
-            return np.zeros((n, m))
-        boxes = cand.dets.boxes[det_idx]
-        centres = boxes[:, :2] + boxes[:, 2:] / 2.0
-        radii = search_radii(pred.mean[:, 3], pred.misses, cfg.search_radius_base, cfg.search_radius_growth,
-                             cfg.search_radius_max)
-        feasible = in_search_area(pred.mean[:, :2], radii, centres)
-        terms: list[tuple[float, np.ndarray]] = []
-        if cfg.motion:
-            terms.append((cfg.weight_motion, iou_matrix(pred.boxes, boxes)))
+        if not self.tracks or not len(det_idx):
+            return np.zeros((len(self.tracks), len(det_idx)))
+        spatial = temporal = None
         if cfg.spatial and cand.spatial is not None:
             models = np.stack([t.spatial.mean if t.spatial is not None else np.zeros(cfg.feature_dim)
                                for t in self.tracks])
-            weights = self._ilda.feature_weights(cfg.ilda_blend)
-            cos = cosine_similarity(models, cand.spatial[det_idx], weights)
-            # colour histograms of different people are still alike (cosine ~0.8-0.9): rescale [floor, 1] to [0, 1]
-            terms.append((cfg.weight_spatial, np.clip((cos - cfg.spatial_floor) / (1.0 - cfg.spatial_floor), 0, 1)))
+            spatial = (models, cand.spatial[det_idx], self._ilda.feature_weights(cfg.ilda_blend))
         if cfg.temporal and cand.temporal is not None:
             uniform = np.full(cfg.hof_bins, 1.0 / cfg.hof_bins)
-            models = np.stack([t.temporal.mean if t.temporal is not None else uniform for t in self.tracks])
-            terms.append((cfg.weight_temporal, bhattacharyya_similarity(models, cand.temporal[det_idx],
-                                                                        cfg.hof_sigma)))
-        if not terms:  # features unavailable this frame: fall back to the search circle alone
-            terms.append((1.0, np.ones((n, m))))
-        return fuse(terms, feasible)
+            temporal = (np.stack([t.temporal.mean if t.temporal is not None else uniform for t in self.tracks]),
+                        cand.temporal[det_idx])
+        return fused_similarity(cfg, pred.mean, pred.boxes, pred.misses, cand.dets.boxes[det_idx], spatial,
+                                temporal)
 
     # ------------------------------------------------------------------ update, spawn, retire
     def _update(self, pred: _Predicted, cand: _Candidates, first: Assignment,
@@ -478,14 +464,9 @@ class Tracker:
             self.tracks.append(t)
 
     def _leave(self, pred: _Predicted, first: Assignment, second: tuple[Assignment, np.ndarray] | None) -> None:
-        """End confirmed tracks whose object is now detected beyond the safe distance.
-
-        A confirmed track left unmatched by both passes is matched by IoU (>= ``second_pass_iou``) to the
-        detections the safe-distance circle eliminated this frame, among those within ``exit_gate`` metres
-        of its last world position (a far object overlapping in the image is not the same object). A matched
-        track ends now; its crossing of the circle (time, odom point and box) is interpolated between its last
-        position inside and the detection outside (eq. 1, recorded in :attr:`exits`).
-        """
+        """End the confirmed tracks whose object is now detected beyond the safe distance (unmatched by both
+        passes, matched to a detection the circle eliminated: :func:`safe_exit.leaving`), recording each
+        crossing of the circle in :attr:`exits`."""
         boxes, world = self._outside
         if not len(boxes) or self._pose is None:
             return
@@ -494,28 +475,11 @@ class Tracker:
             matched |= set(second[0].matches[:, 0].tolist())
         idx = np.array([i for i, t in enumerate(self.tracks) if t.is_confirmed and i not in matched
                         and t.world_xy is not None and t.world_pose is not None], dtype=np.int64)
-        if not len(idx):
-            return
-        iou = iou_matrix(pred.boxes[idx], boxes)
-        last = np.stack([self.tracks[i].world_xy for i in idx])  # type: ignore[misc]
-        near = np.hypot(*(last[:, None, :] - world[None, :, :]).transpose(2, 0, 1)) <= self.config.exit_gate
-        ok = near & (iou >= self.config.second_pass_iou)
-        res = assign(np.where(ok, iou, -np.inf), self.config.second_pass_iou)
-        for ti, di in res.matches.tolist():
-            t = self.tracks[idx[ti]]
-            assert t.world_pose is not None and t.world_xy is not None
-            inside_box = t.world_box if t.world_box is not None else t.last_box
-            try:
-                s = crossing_fraction(t.world_xy, world[di], t.world_pose, self._pose, self.config.safe_distance) \
-                    if self._pose.t > t.world_pose.t else 1.0
-            except CalibrationError:  # not bracketed: the safe distance changed since the position inside
-                s = 1.0
-            span = self._pose.t - t.world_pose.t
-            self.exits.append(TrackExit(t.track_id, t.world_pose.t + s * span,
-                                        t.world_xy + s * (world[di] - t.world_xy),
-                                        inside_box + s * (boxes[di] - inside_box), world[di], t.score,
-                                        ended_after_s=(1.0 - s) * span))
-            t.state = TrackState.DELETED
+        cfg = self.config
+        for i, exit_ in safe_exit.leaving(self.tracks, idx, pred.boxes[idx], boxes, world, self._pose,
+                                          cfg.exit_gate, cfg.second_pass_iou, cfg.safe_distance):
+            self.exits.append(exit_)
+            self.tracks[i].state = TrackState.DELETED
 
     def _retire(self, todo: _Learning) -> None:
         cfg = self.config

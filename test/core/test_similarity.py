@@ -1,0 +1,49 @@
+"""The fused similarity of tracks and detections, by hand: IoU and rescaled colour cosine, the search circle."""
+from __future__ import annotations
+
+import numpy as np
+
+from stmot_ros.core.config import preset
+from stmot_ros.core.similarity import fused_similarity
+
+CFG = preset("default")  # motion 0.65, spatial 0.35, spatial_floor 0.9, search radius 1.5 heights when seen
+MEAN = np.array([[50.0, 50.0, 20.0, 40.0, 0, 0, 0, 0]])  # centre (50, 50), 20 x 40
+PRED = np.array([[40.0, 30.0, 20.0, 40.0]])
+DETS = np.array([[45.0, 30.0, 20.0, 40.0],    # shifted 5 px: IoU 600 / 1000 = 0.6
+                 [190.0, 30.0, 20.0, 40.0]])  # centre 150 px away, outside the 60 px circle
+
+
+def test_motion_and_colour_fused_inside_the_circle() -> None:
+    spatial = (np.array([[1.0, 0.0]]), np.array([[0.98, np.sqrt(1 - 0.98**2)], [1.0, 0.0]]), np.ones(2))
+    sim = fused_similarity(CFG, MEAN, PRED, np.zeros(1), DETS, spatial)
+    # cosine 0.98 -> (0.98 - 0.9) / 0.1 = 0.8; 0.65 * 0.6 + 0.35 * 0.8 = 0.67
+    assert np.isclose(sim[0, 0], 0.67) and sim[0, 1] == -np.inf
+
+
+def test_without_features_the_motion_term_alone_and_without_any_term_the_circle() -> None:
+    assert np.isclose(fused_similarity(CFG, MEAN, PRED, np.zeros(1), DETS)[0, 0], 0.6)
+    circle = fused_similarity(CFG.replace(motion=False), MEAN, PRED, np.zeros(1), DETS)
+    assert circle[0, 0] == 1.0 and circle[0, 1] == -np.inf
+
+
+def test_the_circle_grows_with_the_misses() -> None:
+    """Radius (1.5 + 0.25 N) heights, capped at 3: after 6 misses 3 x 40 = 120 px, still short of 150;
+    the cap raised to 4, after 10 misses 160 px takes the far detection in."""
+    assert fused_similarity(CFG, MEAN, PRED, np.array([6.0]), DETS)[0, 1] == -np.inf
+    wide = CFG.replace(search_radius_max=4.0)
+    assert fused_similarity(wide, MEAN, PRED, np.array([10.0]), DETS)[0, 1] == 0.0  # feasible, IoU 0
+
+
+def test_no_tracks_or_no_detections() -> None:
+    assert fused_similarity(CFG, np.zeros((0, 8)), np.zeros((0, 4)), np.zeros(0), DETS).shape == (0, 2)
+    assert fused_similarity(CFG, MEAN, PRED, np.zeros(1), np.zeros((0, 4))).shape == (1, 0)
+
+
+def test_the_temporal_term_joins_with_its_weight() -> None:
+    """HOF models equal to the detection's: Bhattacharyya similarity 1; (0.65 * 0.6 + 0.1 * 1) / 0.75."""
+    uniform = np.full((1, 8), 1 / 8)
+    cfg = CFG.replace(temporal=True)
+    sim = fused_similarity(cfg, MEAN, PRED, np.zeros(1), DETS, temporal=(uniform, np.repeat(uniform, 2, axis=0)))
+    assert np.isclose(sim[0, 0], (0.65 * 0.6 + 0.1) / 0.75)
+    assert np.isclose(fused_similarity(CFG, MEAN, PRED, np.zeros(1), DETS, temporal=(uniform, uniform))[0, 0],
+                      0.6)  # temporal off in the config: the features are not used
