@@ -31,7 +31,7 @@ from unittest import mock
 import numpy as np
 
 from stmot_ros.cli import default_mot15
-from stmot_ros.core import multiclass, tracker as tracker_module
+from stmot_ros.core import multiclass, similarity, tracker as tracker_module
 from stmot_ros.core.config import TrackerConfig, preset
 from stmot_ros.evaluation import evaluate
 from stmot_ros.mot15 import MOTSequence, find_sequences, read_mot_file
@@ -43,13 +43,13 @@ class ProjectedLDA(tracker_module.Tracker):
 
     def _similarity(self, cand: Any, det_idx: np.ndarray, pred: Any) -> np.ndarray:
         ilda = self._ilda
-        plain = tracker_module.cosine_similarity
+        plain = similarity.cosine_similarity
 
         def projected(models: np.ndarray, dets: np.ndarray, _weights: np.ndarray) -> np.ndarray:
             if ilda.projection is None:
                 return plain(models, dets)
             return np.clip(plain(ilda.transform(models), ilda.transform(dets)), 0.0, 1.0)
-        with mock.patch.object(tracker_module, "cosine_similarity", projected):
+        with mock.patch.object(similarity, "cosine_similarity", projected):
             return super()._similarity(cand, det_idx, pred)
 
 
@@ -71,7 +71,7 @@ def _with_prefactor(a: np.ndarray, b: np.ndarray, sigma: float) -> np.ndarray:
     return PLAIN_BHATTACHARYYA(a, b, sigma) / (math.sqrt(2.0 * math.pi) * sigma)
 
 
-PLAIN_BHATTACHARYYA = tracker_module.bhattacharyya_similarity
+PLAIN_BHATTACHARYYA = similarity.bhattacharyya_similarity
 
 
 @contextmanager
@@ -79,7 +79,7 @@ def swapped(tracker_class: type | None = None, bhattacharyya: Callable[..., np.n
             ) -> Iterator[None]:
     """The tracker class the runner's multi-class tracker builds, and eq. 6's function, for one run."""
     with mock.patch.object(multiclass, "Tracker", tracker_class or tracker_module.Tracker), \
-            mock.patch.object(tracker_module, "bhattacharyya_similarity", bhattacharyya or PLAIN_BHATTACHARYYA):
+            mock.patch.object(similarity, "bhattacharyya_similarity", bhattacharyya or PLAIN_BHATTACHARYYA):
         yield
 
 

@@ -7,7 +7,7 @@ from unittest import mock
 import numpy as np
 
 from benchmarks import paper_readings as pr
-from stmot_ros.core import multiclass, tracker as tracker_module
+from stmot_ros.core import multiclass, similarity, tracker as tracker_module
 from stmot_ros.core.config import preset
 from stmot_ros.core.detection import Detections
 from stmot_ros.core.tracker import FrameInput
@@ -32,9 +32,9 @@ def test_eq6_alternatives_on_identical_and_disjoint_histograms() -> None:
 def test_swaps_apply_inside_the_run_only() -> None:
     with pr.swapped(tracker_class=pr.ZeroStartFlow, bhattacharyya=pr._log_bhattacharyya):
         assert multiclass.Tracker is pr.ZeroStartFlow
-        assert tracker_module.bhattacharyya_similarity is pr._log_bhattacharyya
+        assert similarity.bhattacharyya_similarity is pr._log_bhattacharyya
     assert multiclass.Tracker is tracker_module.Tracker
-    assert tracker_module.bhattacharyya_similarity is pr.PLAIN_BHATTACHARYYA
+    assert similarity.bhattacharyya_similarity is pr.PLAIN_BHATTACHARYYA
 
 
 def test_the_swapped_trackers_track_and_compare_in_their_own_way() -> None:

@@ -53,3 +53,26 @@ def test_one_detection_ends_one_track() -> None:
     out = leaving(tracks, np.arange(2), predicted, OUTSIDE_BOX[None], np.array([[14.0, 0.0]]), NOW,
                   exit_gate=5.0, min_iou=0.4, safe_distance=12.0)
     assert [(i, e.track_id) for i, e in out] == [(1, 2)]
+
+
+def test_the_candidates_index_the_tracks() -> None:
+    """Only tracks 1 and 3 are candidates (0 and 2 matched this frame, say): the exit names track 3, which is the
+    one whose predicted box overlaps the detection."""
+    tracks = [_track((10.0, 0.0), k) for k in range(4)]
+    predicted = np.array([[300.0, 50.0, 10.0, 20.0], OUTSIDE_BOX])
+    out = leaving(tracks, np.array([1, 3]), predicted, OUTSIDE_BOX[None], np.array([[14.0, 0.0]]), NOW,
+                  exit_gate=5.0, min_iou=0.4, safe_distance=12.0)
+    assert [(i, e.track_id) for i, e in out] == [(3, 3)]
+
+
+def test_a_position_inside_of_this_frames_stamp_and_a_track_without_its_world_box() -> None:
+    """Measured inside at the frame's own stamp: no time to interpolate over, the crossing is the position
+    outside; without the box at that position the track's last box stands in for it."""
+    t = _track((10.0, 0.0))
+    t.world_pose = NOW
+    [(_, e)] = _leaving([t])
+    assert e.time == 1.0 and e.ended_after_s == 0.0 and np.allclose(e.world_xy, [14.0, 0.0])
+    t = _track((10.0, 0.0))
+    t.world_box, t.last_box = None, np.array([90.0, 50.0, 30.0, 60.0])
+    [(_, e)] = _leaving([t])
+    assert np.allclose(e.box, [100.0, 50.0, 20.0, 40.0])  # halfway from the last box to the outside box

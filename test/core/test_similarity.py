@@ -26,12 +26,13 @@ def test_without_features_the_motion_term_alone_and_without_any_term_the_circle(
     assert circle[0, 0] == 1.0 and circle[0, 1] == -np.inf
 
 
-def test_the_circle_grows_with_the_misses() -> None:
-    """Radius (1.5 + 0.25 N) heights, capped at 3: after 6 misses 3 x 40 = 120 px, still short of 150;
-    the cap raised to 4, after 10 misses 160 px takes the far detection in."""
-    assert fused_similarity(CFG, MEAN, PRED, np.array([6.0]), DETS)[0, 1] == -np.inf
+def test_the_circle_grows_with_the_misses_up_to_its_cap() -> None:
+    """Radius (1.5 + 0.25 N) heights, capped at 3: after 10 misses 3 x 40 = 120 px, short of the far detection's
+    150; with the cap at 4, 160 px takes it in."""
+    assert fused_similarity(CFG, MEAN, PRED, np.array([10.0]), DETS)[0, 1] == -np.inf
     wide = CFG.replace(search_radius_max=4.0)
     assert fused_similarity(wide, MEAN, PRED, np.array([10.0]), DETS)[0, 1] == 0.0  # feasible, IoU 0
+    assert fused_similarity(wide, MEAN, PRED, np.array([6.0]), DETS)[0, 1] == -np.inf  # 3 heights: 120 px
 
 
 def test_no_tracks_or_no_detections() -> None:
@@ -40,10 +41,14 @@ def test_no_tracks_or_no_detections() -> None:
 
 
 def test_the_temporal_term_joins_with_its_weight() -> None:
-    """HOF models equal to the detection's: Bhattacharyya similarity 1; (0.65 * 0.6 + 0.1 * 1) / 0.75."""
-    uniform = np.full((1, 8), 1 / 8)
+    """Eq. 6: HOF models equal to the detection's give 1, so (0.65 * 0.6 + 0.1 * 1) / 0.75; a uniform model
+    against a one-bin HOF, Hellinger d^2 = 1 - sqrt(1/8), gives exp(-d^2 / (2 sigma^2)) with hof_sigma 0.5."""
+    uniform, peak = np.full((1, 8), 1 / 8), np.eye(8)[:1]
     cfg = CFG.replace(temporal=True)
-    sim = fused_similarity(cfg, MEAN, PRED, np.zeros(1), DETS, temporal=(uniform, np.repeat(uniform, 2, axis=0)))
+    sim = fused_similarity(cfg, MEAN, PRED, np.zeros(1), DETS, temporal=(uniform, np.vstack([uniform, peak])))
     assert np.isclose(sim[0, 0], (0.65 * 0.6 + 0.1) / 0.75)
+    apart = fused_similarity(cfg.replace(motion=False), MEAN, PRED, np.zeros(1), DETS[:1],
+                             temporal=(uniform, peak))
+    assert np.isclose(apart[0, 0], np.exp(-(1 - np.sqrt(1 / 8)) / (2 * 0.25)))
     assert np.isclose(fused_similarity(CFG, MEAN, PRED, np.zeros(1), DETS, temporal=(uniform, uniform))[0, 0],
                       0.6)  # temporal off in the config: the features are not used

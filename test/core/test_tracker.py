@@ -492,4 +492,4 @@ def test_in_a_standing_scene_the_filtered_size_follows_the_detections_less() -> 
     reconfigured = Tracker(base)
     reconfigured.reconfigure(same)
     assert np.array_equal(boxes(reconfigured), moving)
-    assert np.allclose(boxes(MultiClassTracker(base)), still)
+    assert np.array_equal(boxes(MultiClassTracker(base)), still)
