@@ -7,7 +7,6 @@ import json
 import re
 import time
 import signal
-import statistics
 from pathlib import Path
 
 import pytest
@@ -96,44 +95,53 @@ def test_wait_for_subscribers_skips_topics_nobody_subscribes_to_and_says_what_it
     assert player.stderr.count("waiting for") == 1, player.stderr
 
 
-def test_rate1_keeps_the_recorded_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
+def test_rate1_keeps_the_recorded_pace(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
+    """--rate 1 over DDS: every reliable message arrives, in order, and the playback takes at least the bag's
+    29 gaps of 40 ms (--rate 0 delivers 30 messages in a few ms; a stall of the machine can only make it
+    slower). The exact gaps are shown on a fake clock (test_pacing.py): a real subscriber's arrival times bunch
+    whenever the machine stalls it."""
     env = domain.env()
     sub = node("counter", counter_args({IMAGE: f"{IMG_T}:best_effort", DETS: DET_T}, {IMAGE: 30, DETS: 30}), env)
+    summary = tmp_path / "summary.json"
     try:
-        player = replay([str(bag30.path), "--rate", "1", "--wait-for-subscribers", "1", "--topics", IMAGE, DETS],
-                        env)
+        player = replay([str(bag30.path), "--rate", "1", "--wait-for-subscribers", "1", "--topics", IMAGE, DETS,
+                         "--summary-json", str(summary)], env)
         assert player.finish() == 0, player.stderr
         assert sub.finish() == 0, sub.stderr
     finally:
         sub.stop()
     got = sub.json_line()
     assert len(got[DETS]["t"]) == 30  # reliable: all of them
-    t = got[DETS]["t"]
-    gaps = [b - a for a, b in zip(t, t[1:])]
-    period = 1 / bag30.hz
-    # the recorded 40 ms gaps, not as fast as possible (--rate 0 delivers 30 messages in a few ms); loose
-    # bounds, because a loaded 2-core machine can stall the first deliveries, which then catch up
-    assert statistics.median(gaps) == pytest.approx(period, rel=0.5), gaps
-    span = t[-1] - t[0]
-    assert 0.5 * 29 * period < span < 3 * 29 * period, span
     assert [tuple(s) for s in got[DETS]["stamp"]] == bag30.stamps  # in order
+    report = json.loads(summary.read_text())
+    assert report["bag_s"] == pytest.approx(29 / bag30.hz, rel=0.01)
+    assert report["wall_s"] >= 0.95 * report["bag_s"] and report["rtf"] <= 1.05, report
 
 
-def test_rate_2_halves_the_gaps(bag30: BagInfo, domain: DomainClaim) -> None:
+def test_rate_2_plays_every_message_and_never_runs_ahead_of_twice_the_pace(bag30: BagInfo, domain: DomainClaim,
+                                                                           tmp_path: Path) -> None:
+    """A real playback at --rate 2 over DDS: every message arrives, the progress bar shows a real-time factor
+    above 1, and the player takes at least half the bag's time (a stall can only make it slower).
+    That the gaps are exactly halved is shown on a fake clock (test_pacing.py), not here: the arrival times of
+    a real subscriber bunch whenever the machine stalls it."""
     env = domain.env()
     sub = node("counter", counter_args({DETS: DET_T}, {DETS: 30}), env)
+    summary = tmp_path / "summary.json"
     try:
         player = replay([str(bag30.path), "--rate", "2", "--wait-for-subscribers", "1", "--wait-topics", DETS,
-                         "--progress"], env)
+                         "--progress", "--summary-json", str(summary)], env)
         assert player.finish() == 0, player.stderr
-        # the progress bar shows the real-time factor: about 2 (less when the machine stalls the player)
         shown = [float(x) for x in re.findall(r"rtf (\d+\.\d+)", player.stderr)]
+        # faster than the recorded pace (rate 1 would show 1.0 at best), by no more than twice it; a stall of
+        # the machine of up to about 0.5 s still leaves the factor above 1
         assert shown and 1.0 < shown[-1] < 2.2, player.stderr
         assert sub.finish() == 0, sub.stderr
     finally:
         sub.stop()
-    t = sub.json_line()[DETS]["t"]
-    assert statistics.median(b - a for a, b in zip(t, t[1:])) == pytest.approx(0.5 / bag30.hz, rel=0.5)
+    assert len(sub.json_line()[DETS]["t"]) == 30
+    report = json.loads(summary.read_text())
+    assert report["bag_s"] == pytest.approx(29 / bag30.hz, rel=0.01)
+    assert report["wall_s"] >= 0.95 * report["bag_s"] / 2 and report["rtf"] <= 2.1, report
 
 
 def test_remap_and_topics(bag30: BagInfo, domain: DomainClaim, tmp_path: Path) -> None:
