@@ -5,7 +5,8 @@ outside the search area made infeasible (``-inf``); :func:`assign` runs the Hung
 (``scipy.optimize.linear_sum_assignment``, maximising total similarity over feasible pairs) and rejects pairs
 below the threshold given (the tracker's ``association_rule`` says which: the paper's rule assigns every feasible
 pair and lets the threshold decide only the model update, docs/fidelity.md). Results are returned as matches
-plus the unmatched on both sides.
+plus the unmatched on both sides. :func:`by_iou` is the second pass (beyond the paper, ByteTrack's): the
+boxes' overlap alone decides.
 """
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from stmot_ros.core.detection import iou_matrix
 
 INFEASIBLE = -np.inf
 
@@ -24,6 +27,14 @@ class Assignment:
     matches: np.ndarray
     unmatched_tracks: np.ndarray
     unmatched_detections: np.ndarray
+
+    def of_tracks(self, track_index: np.ndarray) -> Assignment:
+        """The same assignment with its track indices (rows of the matrix it solved) replaced by
+        ``track_index[row]``: for a pass over a subset of the tracks."""
+        track_index = np.asarray(track_index, dtype=np.int64)
+        matches = np.stack([track_index[self.matches[:, 0]], self.matches[:, 1]], axis=1) \
+            if len(self.matches) else self.matches
+        return Assignment(matches, track_index[self.unmatched_tracks], self.unmatched_detections)
 
 
 def fuse(terms: list[tuple[float, np.ndarray]], feasible: np.ndarray) -> np.ndarray:
@@ -59,3 +70,10 @@ def _unmatched(size: int, matched: np.ndarray) -> np.ndarray:
     free = np.ones(size, dtype=bool)
     free[matched] = False
     return np.flatnonzero(free)
+
+
+def by_iou(track_boxes: np.ndarray, det_boxes: np.ndarray, min_iou: float) -> Assignment:
+    """Assignment of tlwh track boxes (N, 4) to detection boxes (M, 4) by their IoU alone, pairs under
+    ``min_iou`` never matching."""
+    iou = iou_matrix(track_boxes, det_boxes)
+    return assign(np.where(iou >= min_iou, iou, INFEASIBLE), min_iou)

@@ -1,4 +1,5 @@
-"""Step 1, detection clean-up: confidence filter, non-maximum suppression, adaptive score thresholds.
+"""Step 1, detection clean-up: confidence filter, non-maximum suppression, adaptive score thresholds
+(:func:`clean` applies them in the tracker's order).
 
 Boxes are float64 arrays (N, 4) in tlwh = (x_left, y_top, width, height), pixels.
 
@@ -13,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from stmot_ros.core.config import TrackerConfig
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,3 +188,27 @@ class ScoreQuantiles:
         if not self._count:
             return floor, floor
         return max(self.quantile(low_q), floor), max(self.quantile(high_q), floor)
+
+
+def clean(raw: Detections, scores: ScoreQuantiles, cfg: TrackerConfig) -> tuple[Detections, np.ndarray]:
+    """Step 1 on one frame: the detections kept and which of them are "high" (may start tracks and enter the
+    first association pass; the rest only extend confirmed tracks in the second).
+
+    Invalid boxes and those under ``min_confidence`` go first; the widths are rescaled by ``box_width_scale``;
+    the remaining scores join the stream statistics ``scores`` (which also drive early confirmation and the
+    report floor); then the low threshold (a stream quantile with ``adaptive_confidence``, else
+    ``min_confidence``) and NMS at ``nms_iou`` drop the rest, and the high threshold (the larger of its quantile
+    and ``high_confidence``) flags the high ones.
+    """
+    keep = valid_mask(raw, cfg.min_box_height) & (raw.scores >= cfg.min_confidence)
+    dets = raw if keep.all() else raw.select(keep)
+    if cfg.box_width_scale != 1.0:
+        dets = Detections(scale_widths(dets.boxes, cfg.box_width_scale), dets.scores, dets.labels)
+    scores.add(dets.scores)
+    if cfg.adaptive_confidence:
+        low, high = scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile, cfg.min_confidence)
+    else:
+        low = high = cfg.min_confidence
+    dets = dets.select(dets.scores >= low)
+    dets = dets.select(nms(dets.boxes, dets.scores, cfg.nms_iou))
+    return dets, dets.scores >= max(high, cfg.high_confidence)

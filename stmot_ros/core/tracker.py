@@ -44,10 +44,10 @@ import numpy as np
 from stmot_ros.core import camera_motion, safe_exit
 from stmot_ros.core import kalman_filter as kf
 from stmot_ros.core.appearance import color_histograms
-from stmot_ros.core.association import Assignment, assign
+from stmot_ros.core.association import Assignment, assign, by_iou
 from stmot_ros.core.calibration import CameraModel, EgoPose, within_safe_distance, world_positions_and_distances
 from stmot_ros.core.config import TrackerConfig
-from stmot_ros.core.detection import Detections, ScoreQuantiles, iou_matrix, nms, scale_widths, valid_mask
+from stmot_ros.core.detection import Detections, ScoreQuantiles, clean
 from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet, velocity_trust
 from stmot_ros.core.ground_position import size_prior_arrays
 from stmot_ros.core.ilda import IncrementalLDA
@@ -173,7 +173,7 @@ class Tracker:
         self._pose = frame.ego_pose
         self.exits = []
         with self._timed("clean"):
-            dets, high = self._clean(frame.detections)
+            dets, high = clean(frame.detections, self._scores, self.config)
             dets, high, world, foot = self._calibrate(dets, high, frame)
         with self._timed("predict"):
             before = self._prev_pose
@@ -216,22 +216,6 @@ class Tracker:
         return _StageTimer(self.stage_seconds, stage)
 
     # ------------------------------------------------------------------ 1. clean
-    def _clean(self, raw: Detections) -> tuple[Detections, np.ndarray]:
-        cfg = self.config
-        keep = valid_mask(raw, cfg.min_box_height) & (raw.scores >= cfg.min_confidence)
-        dets = raw if keep.all() else raw.select(keep)
-        if cfg.box_width_scale != 1.0:
-            dets = Detections(scale_widths(dets.boxes, cfg.box_width_scale), dets.scores, dets.labels)
-        self._scores.add(dets.scores)  # stream statistics: thresholds, early confirmation, report gating
-        if cfg.adaptive_confidence:
-            low, high = self._scores.thresholds(cfg.low_score_quantile, cfg.high_score_quantile,
-                                                cfg.min_confidence)
-        else:
-            low = high = cfg.min_confidence
-        dets = dets.select(dets.scores >= low)
-        dets = dets.select(nms(dets.boxes, dets.scores, cfg.nms_iou))
-        return dets, dets.scores >= max(high, cfg.high_confidence)
-
     # ------------------------------------------------------------------ 2. calibrate
     def _calibrate(self, dets: Detections, high: np.ndarray,
                    frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -363,11 +347,8 @@ class Tracker:
         if not len(low_idx) or not rest:
             return first, None, learn
         rest_idx = np.asarray(rest, dtype=np.int64)
-        iou = iou_matrix(pred.boxes[rest_idx], cand.dets.boxes[low_idx])
-        sub = assign(np.where(iou >= cfg.second_pass_iou, iou, -np.inf), cfg.second_pass_iou)
-        matches = np.stack([rest_idx[sub.matches[:, 0]], sub.matches[:, 1]], axis=1) if len(sub.matches) \
-            else sub.matches
-        return first, (Assignment(matches, rest_idx[sub.unmatched_tracks], sub.unmatched_detections), low_idx), learn
+        second = by_iou(pred.boxes[rest_idx], cand.dets.boxes[low_idx], cfg.second_pass_iou).of_tracks(rest_idx)
+        return first, (second, low_idx), learn
 
     def _similarity(self, cand: _Candidates, det_idx: np.ndarray, pred: _Predicted) -> np.ndarray:
         """Fused (tracks, det_idx) similarity with search-circle gating (eq. 4): the tracks' feature models

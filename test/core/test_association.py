@@ -1,9 +1,9 @@
-"""Search-area gating (eq. 4), fusion, and Hungarian assignment with infeasible pairs."""
+"""Search-area gating (eq. 4), fusion, Hungarian assignment with infeasible pairs, and the IoU-only pass."""
 from __future__ import annotations
 
 import numpy as np
 
-from stmot_ros.core.association import assign, fuse
+from stmot_ros.core.association import Assignment, assign, by_iou, fuse
 from stmot_ros.core.search_area import in_search_area, search_radii
 
 
@@ -46,3 +46,21 @@ def test_empty_inputs() -> None:
     assert res.matches.shape == (0, 2) and res.unmatched_detections.tolist() == [0, 1, 2]
     res = assign(np.zeros((2, 0)), 0.5)
     assert res.unmatched_tracks.tolist() == [0, 1]
+
+
+def test_by_iou_gates_at_the_minimum_overlap() -> None:
+    tracks = np.array([[0.0, 0, 10, 10], [50.0, 0, 10, 10]])
+    dets = np.array([[5.0, 0, 10, 10], [51.0, 0, 10, 10], [2.0, 0, 10, 10]])  # IoU to track 0: 1/3, -, 2/3
+    a = by_iou(tracks, dets, 0.5)
+    assert a.matches.tolist() == [[0, 2], [1, 1]] and a.unmatched_detections.tolist() == [0]
+    b = by_iou(tracks[:1], dets[:1], 0.4)  # 1/3 under 0.4
+    assert not len(b.matches) and b.unmatched_tracks.tolist() == [0]
+
+
+def test_an_assignment_over_some_tracks_names_them() -> None:
+    a = Assignment(np.array([[1, 0]]), np.array([0, 2]), np.array([1]))
+    b = a.of_tracks(np.array([4, 7, 9]))
+    assert b.matches.tolist() == [[7, 0]] and b.unmatched_tracks.tolist() == [4, 9]
+    assert b.unmatched_detections.tolist() == [1]
+    empty = Assignment(np.zeros((0, 2), dtype=np.int64), np.array([0]), np.array([], dtype=np.int64))
+    assert empty.of_tracks(np.array([3])).unmatched_tracks.tolist() == [3]

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from stmot_ros.core.detection import (Detections, ScoreQuantiles, cross_class_keep, iou_matrix, nms, scale_widths,
-                                      valid_mask)
+from stmot_ros.core.config import TrackerConfig
+from stmot_ros.core.detection import (Detections, ScoreQuantiles, clean, cross_class_keep, iou_matrix, nms,
+                                      scale_widths, valid_mask)
 
 
 def test_iou_hand_computed() -> None:
@@ -72,3 +73,39 @@ def test_scale_widths_keeps_the_centre_and_the_height() -> None:
     assert out.tolist() == [[20.0, 20.0, 20.0, 80.0], [0.75, 0.0, 1.5, 5.0]]
     assert boxes[0, 0] == 10.0  # the input is left as it was
     assert scale_widths(boxes, 2.0)[0].tolist() == [-10.0, 20.0, 80.0, 80.0]
+
+
+def _frame() -> Detections:
+    # 0 and 1 overlap at IoU 8/12 (x shifted by 2 of 10); 2 has no width; 3 scores under the minimum; 4 apart
+    boxes = np.array([[0.0, 0, 10, 10], [2.0, 0, 10, 10], [30.0, 0, 0, 10], [60.0, 0, 10, 10],
+                      [90.0, 0, 10, 10]])
+    return Detections(boxes, np.array([5.0, 6.0, 9.0, 0.5, 2.0]))
+
+
+def test_clean_with_fixed_thresholds_drops_invalid_low_and_suppressed() -> None:
+    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, high_confidence=3.0, nms_iou=0.5)
+    scores = ScoreQuantiles(10)
+    dets, high = clean(_frame(), scores, cfg)
+    assert dets.boxes[:, 0].tolist() == [2.0, 90.0]   # 1 suppresses 0; 2 invalid; 3 under the minimum
+    assert high.tolist() == [True, False]              # 6 >= 3, 2 < 3
+    assert scores.quantile(0.0) == 2.0 and scores.quantile(1.0) == 6.0  # the valid, confident ones: 5, 6, 2
+
+
+def test_clean_narrows_boxes_before_the_nms() -> None:
+    # at width 0.5 the two boxes are 5 wide 2 apart: IoU 3/7 < 0.5, so both stay
+    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, nms_iou=0.5, box_width_scale=0.5)
+    dets, _ = clean(_frame(), ScoreQuantiles(10), cfg)
+    assert np.allclose(dets.boxes[:, 0], [4.5, 2.5, 92.5]) and np.allclose(dets.boxes[:, 2], 5.0)
+
+
+def test_clean_with_adaptive_thresholds_takes_the_stream_quantiles() -> None:
+    cfg = TrackerConfig(adaptive_confidence=True, min_confidence=1.0, low_score_quantile=0.5,
+                        high_score_quantile=1.0, nms_iou=1.0)
+    scores = ScoreQuantiles(10)
+    dets, high = clean(_frame(), scores, cfg)
+    # the stream holds 5, 6, 2: low = median 5, high = max 6
+    assert dict(zip(dets.scores.tolist(), high.tolist())) == {5.0: False, 6.0: True}
+    # the next frame's thresholds include its own scores: 5, 6, 2, 3, 4 -> low = median 4, high 6
+    dets, high = clean(Detections(np.array([[0.0, 0, 10, 10], [20.0, 0, 10, 10]]), np.array([3.0, 4.0])),
+                       scores, cfg)
+    assert dets.scores.tolist() == [4.0] and high.tolist() == [False]
