@@ -5,8 +5,8 @@ outside the search area made infeasible (``-inf``); :func:`assign` runs the Hung
 (``scipy.optimize.linear_sum_assignment``, maximising total similarity over feasible pairs) and rejects pairs
 below the threshold given (the tracker's ``association_rule`` says which: the paper's rule assigns every feasible
 pair and lets the threshold decide only the model update, docs/fidelity.md). Results are returned as matches
-plus the unmatched on both sides. :func:`by_iou` is the second pass (beyond the paper, ByteTrack's): the
-boxes' overlap alone decides.
+plus the unmatched on both sides. :func:`by_iou` is the second pass's assignment (beyond the paper,
+ByteTrack's): the boxes' overlap alone decides; which tracks and detections take part is the tracker's.
 """
 from __future__ import annotations
 

@@ -12,10 +12,12 @@ have already arrived, so the tracker stays online.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from stmot_ros.core.config import TrackerConfig
+if TYPE_CHECKING:  # the config only as a type: this module loads without yaml and OpenCV
+    from stmot_ros.core.config import TrackerConfig
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,9 +198,10 @@ def clean(raw: Detections, scores: ScoreQuantiles, cfg: TrackerConfig) -> tuple[
 
     Invalid boxes and those under ``min_confidence`` go first; the widths are rescaled by ``box_width_scale``;
     the remaining scores join the stream statistics ``scores`` (which also drive early confirmation and the
-    report floor); then the low threshold (a stream quantile with ``adaptive_confidence``, else
-    ``min_confidence``) and NMS at ``nms_iou`` drop the rest, and the high threshold (the larger of its quantile
-    and ``high_confidence``) flags the high ones.
+    report floor); then the low threshold and NMS at ``nms_iou`` drop the rest, and the high threshold flags
+    the high ones. With ``adaptive_confidence`` the thresholds are the stream's ``low_score_quantile`` and
+    ``high_score_quantile``, floored at ``min_confidence``; without, both are ``min_confidence``; the high one
+    is raised to ``high_confidence`` where that is larger.
     """
     keep = valid_mask(raw, cfg.min_box_height) & (raw.scores >= cfg.min_confidence)
     dets = raw if keep.all() else raw.select(keep)

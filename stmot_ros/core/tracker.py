@@ -215,8 +215,7 @@ class Tracker:
     def _timed(self, stage: str) -> _StageTimer:
         return _StageTimer(self.stage_seconds, stage)
 
-    # ------------------------------------------------------------------ 1. clean
-    # ------------------------------------------------------------------ 2. calibrate
+    # ------------------------------------------------------------------ 2. calibrate (1. clean: detection.clean)
     def _calibrate(self, dets: Detections, high: np.ndarray,
                    frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None, np.ndarray | None]:
         """Eqs. 2-3 and the safe-distance circle: the kept detections, their high flags, world positions and

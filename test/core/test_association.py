@@ -55,6 +55,8 @@ def test_by_iou_gates_at_the_minimum_overlap() -> None:
     assert a.matches.tolist() == [[0, 2], [1, 1]] and a.unmatched_detections.tolist() == [0]
     b = by_iou(tracks[:1], dets[:1], 0.4)  # 1/3 under 0.4
     assert not len(b.matches) and b.unmatched_tracks.tolist() == [0]
+    c = by_iou(tracks[:1], np.array([[0.0, 0, 10, 5]]), 0.5)  # IoU exactly 0.5 matches
+    assert c.matches.tolist() == [[0, 0]]
 
 
 def test_an_assignment_over_some_tracks_names_them() -> None:

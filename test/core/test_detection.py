@@ -83,7 +83,9 @@ def _frame() -> Detections:
 
 
 def test_clean_with_fixed_thresholds_drops_invalid_low_and_suppressed() -> None:
-    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, high_confidence=3.0, nms_iou=0.5)
+    # quantiles that would drop the score-2 box and flag only 6 if they were used
+    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, high_confidence=3.0, nms_iou=0.5,
+                        low_score_quantile=0.5, high_score_quantile=1.0)
     scores = ScoreQuantiles(10)
     dets, high = clean(_frame(), scores, cfg)
     assert dets.boxes[:, 0].tolist() == [2.0, 90.0]   # 1 suppresses 0; 2 invalid; 3 under the minimum
@@ -109,3 +111,20 @@ def test_clean_with_adaptive_thresholds_takes_the_stream_quantiles() -> None:
     dets, high = clean(Detections(np.array([[0.0, 0, 10, 10], [20.0, 0, 10, 10]]), np.array([3.0, 4.0])),
                        scores, cfg)
     assert dets.scores.tolist() == [4.0] and high.tolist() == [False]
+
+
+def test_clean_keeps_a_score_at_the_minimum_and_a_box_at_the_minimum_height() -> None:
+    boxes = np.array([[0.0, 0, 10, 10], [30.0, 0, 10, 4], [60.0, 0, 10, 10], [90.0, 0, 10, 5]])
+    raw = Detections(boxes, np.array([1.0, 5.0, 0.99, 2.0]))
+    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, min_box_height=5.0)
+    dets, _ = clean(raw, ScoreQuantiles(10), cfg)
+    assert sorted(dets.boxes[:, 0].tolist()) == [0.0, 90.0]  # 4 px is under 5; 0.99 under 1
+
+
+def test_clean_floors_the_quantiles_at_a_negative_minimum() -> None:
+    boxes = np.array([[0.0, 0, 10, 10], [30.0, 0, 10, 10], [60.0, 0, 10, 10]])
+    cfg = TrackerConfig(adaptive_confidence=True, min_confidence=-1.0, low_score_quantile=0.0,
+                        high_score_quantile=0.5)
+    dets, high = clean(Detections(boxes, np.array([-0.5, -0.2, 0.3])), ScoreQuantiles(10), cfg)
+    # low = the lowest score -0.5 (above the floor -1), high = the median -0.2
+    assert dict(zip(dets.scores.tolist(), high.tolist())) == {-0.5: False, -0.2: True, 0.3: True}
