@@ -70,6 +70,16 @@ stmot_node:
     # min_box_height: 0.0
     # Each detection box's width is multiplied by this about its centre before NMS and tracking, so tracks are matched and reported with the scaled boxes; for a detector whose boxes are wider than the objects by a steady factor (a lidar detector's 3D boxes projected to the image: PointRCNN's pedestrians are 1.56 times their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the boxes as they are.
     # box_width_scale: 1.0
+    # While the camera stands still, learn the line of box height against the image row of the box foot from the stream's confident detections (Theil-Sen), and raise a detection to it where the line puts a person taller than height_line_min_fraction of the image and the box is under height_line_ratio of the line's height: a person near the camera, taller than the detector's largest boxes, found in part (the legs, the trunk). Bottom row and centre kept, width scaled with the height; before NMS (stmot_ros.core.height_line).
+    # height_line: true
+    # A box under this fraction of the height line's height at its foot row is raised to it (where height_line_min_fraction allows).
+    # height_line_ratio: 0.8
+    # Boxes are raised only where the height line's height exceeds this fraction of the image height (near the camera); farther away the detector finds whole people, and those who stand shorter than the line keep their boxes.
+    # height_line_min_fraction: 0.5
+    # Number of most recent confident detections the height line is fitted to (from 50; refitted every 5 frames).
+    # height_line_window: 400
+    # Detections scoring at or above this quantile of the stream's recent scores teach the height line (their feet inside the image).
+    # height_line_score_quantile: 0.5
     # Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated (only when a camera model and ego pose are available).
     # safe_distance: 50.0
     # Shift Kalman predictions by fx times the heading change from odometry between frames (beyond the paper; needs camera model and ego pose).

@@ -15,14 +15,14 @@ from stmot_ros.mot15 import MOTSequence, read_mot_file
 from stmot_ros.runner import track_sequence
 
 # measured 2026-12-18, with the camera motion from the images, the per-association and standing-camera
-# report limits and the standing camera's steadier size (std_measurement_size_still)
+# report limits, the standing camera's steadier size (std_measurement_size_still) and its height line
 # (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
 # (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
-    ("default", "TUD-Campus"): (55.2, 66.1, 44.2),
+    ("default", "TUD-Campus"): (54.9, 66.0, 44.5),
     ("default", "TUD-Stadtmitte"): (60.9, 74.6, 46.6),
-    ("default", "ADL-Rundle-6"): (39.7, 49.0, 35.7),
-    ("near-online", "TUD-Campus"): (54.3, 65.0, 44.3),
+    ("default", "ADL-Rundle-6"): (44.2, 50.3, 37.2),
+    ("near-online", "TUD-Campus"): (54.0, 64.9, 44.8),
     ("near-online", "TUD-Stadtmitte"): (63.8, 77.0, 49.1),
 }
 MARGIN = 1.5

@@ -53,6 +53,11 @@ class TrackerConfig:
     class_nms_iou: float = 1.0
     min_box_height: float = 0.0
     box_width_scale: float = 1.0
+    height_line: bool = True
+    height_line_ratio: float = 0.8
+    height_line_min_fraction: float = 0.5
+    height_line_window: int = 400
+    height_line_score_quantile: float = 0.5
     # 2. time and space calibration
     safe_distance: float = 50.0
     ego_motion_compensation: bool = True
@@ -171,6 +176,26 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the "
         "boxes as they are.",
         0.1, 10.0),
+    "height_line": FieldSpec(
+        "While the camera stands still, learn the line of box height against the image row of the box foot "
+        "from the stream's confident detections (Theil-Sen), and raise a detection to it where the line puts "
+        "a person taller than height_line_min_fraction of the image and the box is under height_line_ratio "
+        "of the line's height: a person near the camera, taller than the detector's largest boxes, found in "
+        "part (the legs, the trunk). Bottom row and centre kept, width scaled with the height; before NMS "
+        "(stmot_ros.core.height_line)."),
+    "height_line_ratio": FieldSpec(
+        "A box under this fraction of the height line's height at its foot row is raised to it (where "
+        "height_line_min_fraction allows).", 0.0, 1.0),
+    "height_line_min_fraction": FieldSpec(
+        "Boxes are raised only where the height line's height exceeds this fraction of the image height "
+        "(near the camera); farther away the detector finds whole people, and those who stand shorter "
+        "than the line keep their boxes.", 0.0, 10.0),
+    "height_line_window": FieldSpec(
+        "Number of most recent confident detections the height line is fitted to (from 50; refitted every "
+        "5 frames).", 50, 1e5),
+    "height_line_score_quantile": FieldSpec(
+        "Detections scoring at or above this quantile of the stream's recent scores teach the height line "
+        "(their feet inside the image).", 0.0, 1.0),
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
@@ -437,6 +462,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         # moving camera, so the size follows the detections while the vehicle stands too (not measured: no
         # standing drive with images is shared; on every frame of KITTI, 0.45 costs cars 0.6 HOTA)
         "std_measurement_size_still": 0.15,
+        # the height line is a standing camera's over people; a standing vehicle's cars are cut by each other
+        # and by the image's edges, and no shared drive has images to measure it on
+        "height_line": False,
         "min_hits": 2,
         "high_score_quantile": 0.0,
         "low_score_quantile": 0.0,
@@ -455,8 +483,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         # Kalman search circle, one colour histogram per box weighted fully by ILDA, HOF, the fused spatial and
         # temporal similarity, one Hungarian pass whose threshold decides whether the models are updated.
         # None of the additions: no motion (IoU) term, second pass, adaptive thresholds, colour rescaling,
-        # stripes, early confirmation, report gating, ego- or camera-motion compensation. What the paper leaves
-        # open (histogram bins, Kalman noise, threshold, track birth and death) keeps the values below.
+        # stripes, early confirmation, report gating, ego- or camera-motion compensation, height line. What the
+        # paper leaves open (histogram bins, Kalman noise, threshold, track birth and death) keeps the values below.
         "min_confidence": 20.0,
         "adaptive_confidence": False,
         "nms_iou": 0.35,
@@ -467,6 +495,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "std_velocity": 0.004,
         "std_measurement": 0.15,
         "std_measurement_size_still": 0.15,
+        "height_line": False,
         "search_radius_base": 1.5,
         "search_radius_growth": 0.25,
         "search_radius_max": 3.0,

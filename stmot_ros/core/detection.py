@@ -12,7 +12,7 @@ have already arrived, so the tracker stays online.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -192,14 +192,16 @@ class ScoreQuantiles:
         return max(self.quantile(low_q), floor), max(self.quantile(high_q), floor)
 
 
-def clean(raw: Detections, scores: ScoreQuantiles, cfg: TrackerConfig) -> tuple[Detections, np.ndarray]:
+def clean(raw: Detections, scores: ScoreQuantiles, cfg: TrackerConfig,
+          adjust: Callable[[Detections], Detections] | None = None) -> tuple[Detections, np.ndarray]:
     """Step 1 on one frame: the detections kept and which of them are "high" (may start tracks and enter the
     first association pass; the rest only extend confirmed tracks in the second).
 
     Invalid boxes and those under ``min_confidence`` go first; the widths are rescaled by ``box_width_scale``;
     the remaining scores join the stream statistics ``scores`` (which also drive early confirmation and the
-    report floor); then the low threshold and NMS at ``nms_iou`` drop the rest, and the high threshold flags
-    the high ones. With ``adaptive_confidence`` the thresholds are the stream's ``low_score_quantile`` and
+    report floor); then the low threshold drops some, ``adjust`` (when given) may change the boxes of the rest
+    (the tracker's near-camera heights, :mod:`height_line`), NMS at ``nms_iou`` drops more, and the high
+    threshold flags the high ones. With ``adaptive_confidence`` the thresholds are the stream's ``low_score_quantile`` and
     ``high_score_quantile``, floored at ``min_confidence``; without, both are ``min_confidence``; the high one
     is raised to ``high_confidence`` where that is larger.
     """
@@ -213,5 +215,7 @@ def clean(raw: Detections, scores: ScoreQuantiles, cfg: TrackerConfig) -> tuple[
     else:
         low = high = cfg.min_confidence
     dets = dets.select(dets.scores >= low)
+    if adjust is not None:
+        dets = adjust(dets)
     dets = dets.select(nms(dets.boxes, dets.scores, cfg.nms_iou))
     return dets, dets.scores >= max(high, cfg.high_confidence)

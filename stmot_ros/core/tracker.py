@@ -50,6 +50,7 @@ from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, clean
 from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet, velocity_trust
 from stmot_ros.core.ground_position import size_prior_arrays
+from stmot_ros.core.height_line import HeightLine, raise_short, teaching
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import FlowField, grid_scale, horn_schunck, to_flow_grey
 from stmot_ros.core.similarity import fused_similarity
@@ -142,8 +143,11 @@ class Tracker:
                   "ilda_regularization", "score_window", "flow_width", "feature_history", "hof_bins")
         if any(getattr(old, k) != getattr(config, k) for k in layout):
             self.reset()
-        elif old.image_motion_width != config.image_motion_width:
-            self._camera_motion = camera_motion.ImageMotion(config.image_motion_width)
+        else:
+            if old.image_motion_width != config.image_motion_width:
+                self._camera_motion = camera_motion.ImageMotion(config.image_motion_width)
+            if old.height_line_window != config.height_line_window:
+                self._height_line = HeightLine(config.height_line_window)
 
     def reset(self) -> None:
         """Forget every track and all stream statistics (e.g. when time jumps backwards)."""
@@ -152,6 +156,7 @@ class Tracker:
         self.frame_count = 0
         self._next_id = 1
         self._scores = ScoreQuantiles(cfg.score_window)
+        self._height_line = HeightLine(cfg.height_line_window)
         self._ilda = IncrementalLDA(cfg.feature_dim, cfg.ilda_components, cfg.ilda_regularization)
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
@@ -173,7 +178,7 @@ class Tracker:
         self._pose = frame.ego_pose
         self.exits = []
         with self._timed("clean"):
-            dets, high = clean(frame.detections, self._scores, self.config)
+            dets, high = clean(frame.detections, self._scores, self.config, self._near_camera(frame))
             dets, high, world, foot = self._calibrate(dets, high, frame)
         with self._timed("predict"):
             before = self._prev_pose
@@ -215,7 +220,27 @@ class Tracker:
     def _timed(self, stage: str) -> _StageTimer:
         return _StageTimer(self.stage_seconds, stage)
 
-    # ------------------------------------------------------------------ 2. calibrate (1. clean: detection.clean)
+    # ------------------------------------------------------------------ 1. clean (detection.clean)
+    def _near_camera(self, frame: FrameInput) -> Callable[[Detections], Detections] | None:
+        """While the camera stands still (the last frame's image motion, as for the size noise): the frame's
+        detections with those of people near the camera found in part raised to the height-against-foot-row
+        line, which their confident boxes then teach (:mod:`height_line`); None when ``height_line`` is off,
+        without an image (its height, and the stillness, come from it) or while the camera moves."""
+        cfg = self.config
+        if not cfg.height_line or frame.image is None or not self._camera_still:
+            return None
+        image_height = frame.image.shape[0]
+
+        def adjust(dets: Detections) -> Detections:
+            boxes = raise_short(dets.boxes, self._height_line, image_height, cfg.height_line_ratio,
+                                cfg.height_line_min_fraction)
+            teach = teaching(dets.boxes, dets.scores, self._scores.quantile(cfg.height_line_score_quantile),
+                             image_height)
+            self._height_line.add(dets.boxes[teach, 1] + dets.boxes[teach, 3], dets.boxes[teach, 3])
+            return Detections(boxes, dets.scores, dets.labels)
+        return adjust
+
+    # ------------------------------------------------------------------ 2. calibrate
     def _calibrate(self, dets: Detections, high: np.ndarray,
                    frame: FrameInput) -> tuple[Detections, np.ndarray, np.ndarray | None, np.ndarray | None]:
         """Eqs. 2-3 and the safe-distance circle: the kept detections, their high flags, world positions and

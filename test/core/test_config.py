@@ -51,7 +51,7 @@ def test_the_paper_preset_takes_the_papers_steps_literally() -> None:
     additions = {"motion": False, "second_pass": False, "adaptive_confidence": False, "ego_motion_compensation": False,
                  "size_priors": False, "spatial_floor": 0.0, "fast_confirm_quantile": 1.0,
                  "report_score_quantile": 0.0, "report_max_misses": 0, "report_detection_box": False,
-                 "output_lag": 0, "class_overrides": ""}
+                 "output_lag": 0, "class_overrides": "", "height_line": False}
     assert {k: getattr(p, k) for k in additions} == additions
     assert p.std_measurement_size_still == p.std_measurement  # one measurement noise, whatever the camera does
     assert preset("default").association_rule == "gate"
@@ -62,6 +62,14 @@ def test_cross_class_suppression_is_off_but_in_the_vehicle_preset() -> None:
     assert preset("vehicle").class_nms_iou == 0.5
     with pytest.raises(ConfigError, match=r"class_nms_iou: 1.5 is outside \[0.0, 1.0\]"):
         from_mapping({"class_nms_iou": 1.5})
+
+
+def test_the_height_line_is_on_by_default_and_off_on_a_vehicle() -> None:
+    assert preset("default").height_line and preset("near-online").height_line
+    assert not preset("vehicle").height_line
+    assert from_mapping({"height_line_window": 50}).height_line_window == 50
+    with pytest.raises(ConfigError, match=r"height_line_window: 49 is outside \[50, 100000.0\]"):
+        from_mapping({"height_line_window": 49})
 
 
 def test_association_rule_is_gate_or_paper() -> None:

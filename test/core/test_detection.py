@@ -128,3 +128,18 @@ def test_clean_floors_the_quantiles_at_a_negative_minimum() -> None:
     dets, high = clean(Detections(boxes, np.array([-0.5, -0.2, 0.3])), ScoreQuantiles(10), cfg)
     # low = the lowest score -0.5 (above the floor -1), high = the median -0.2
     assert dict(zip(dets.scores.tolist(), high.tolist())) == {-0.5: False, -0.2: True, 0.3: True}
+
+
+def test_clean_adjusts_the_confident_boxes_before_the_nms() -> None:
+    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, nms_iou=0.5)
+    seen = []
+
+    def widen(dets: Detections) -> Detections:  # box 4 (x 90) made to cover box 1's place: the NMS drops it
+        seen.append(dets.scores.tolist())
+        boxes = dets.boxes.copy()
+        boxes[dets.scores == 2.0] = [2.0, 0.0, 10.0, 10.0]
+        return Detections(boxes, dets.scores, dets.labels)
+
+    dets, _ = clean(_frame(), ScoreQuantiles(10), cfg, adjust=widen)
+    assert seen == [[5.0, 6.0, 2.0]]  # after the validity and score filters
+    assert dets.boxes[:, 0].tolist() == [2.0]
