@@ -70,15 +70,15 @@ stmot_node:
     # min_box_height: 0.0
     # Each detection box's width is multiplied by this about its centre before NMS and tracking, so tracks are matched and reported with the scaled boxes; for a detector whose boxes are wider than the objects by a steady factor (a lidar detector's 3D boxes projected to the image: PointRCNN's pedestrians are 1.56 times their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the boxes as they are.
     # box_width_scale: 1.0
-    # While the camera stands still, learn the line of box height against the image row of the box foot from the stream's confident detections (Theil-Sen), and raise a detection to it where the line puts a person taller than height_line_min_fraction of the image and the box is under height_line_ratio of the line's height: a person near the camera, taller than the detector's largest boxes, found in part (the legs, the trunk). Bottom row and centre kept, width scaled with the height; before NMS (stmot_ros.core.height_line).
+    # While the camera stands still (judged from the images on the last frame, see still_camera_motion; so only with an image feature on, spatial or temporal, and image_motion_compensation), learn the line of box height against the image row of the box foot from the stream's confident detections (Theil-Sen), and before NMS raise a detection to it where the line puts a person taller than both height_line_min_fraction of the image and the tallest box it was taught by, and the box is under height_line_ratio of the line's height: a person near the camera, beyond the detector's largest boxes, of whom it found the legs. Bottom row and centre kept, width scaled with the height. Forgotten after 5 frames of camera motion (stmot_ros.core.height_line).
     # height_line: true
-    # A box under this fraction of the height line's height at its foot row is raised to it (where height_line_min_fraction allows).
+    # A box under this fraction of the height line's height at its foot row is raised to it (where height_line_min_fraction and the tallest taught box allow).
     # height_line_ratio: 0.8
-    # Boxes are raised only where the height line's height exceeds this fraction of the image height (near the camera); farther away the detector finds whole people, and those who stand shorter than the line keep their boxes.
+    # Boxes are raised only where the height line's height exceeds this fraction of the image height (and the tallest box the line was taught by): near the camera; farther away the detector finds whole people, and those who stand shorter than the line keep their boxes.
     # height_line_min_fraction: 0.5
-    # Number of most recent confident detections the height line is fitted to (from 50; refitted every 5 frames).
+    # Number of most recent confident detections the height line is fitted to (refitted every 5 frames; the fit's cost grows as the square of this).
     # height_line_window: 400
-    # Detections scoring at or above this quantile of the stream's recent scores teach the height line (their feet inside the image).
+    # Detections scoring at or above this quantile of the stream's recent scores teach the height line (those inside the image: the feet above its lower edge, the top below its upper one).
     # height_line_score_quantile: 0.5
     # Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated (only when a camera model and ego pose are available).
     # safe_distance: 50.0
@@ -174,7 +174,7 @@ stmot_node:
     # report_max_misses: 2
     # While the camera stands still (see still_camera_motion), confirmed tracks are reported with their predicted box for up to this many unassociated frames instead of report_max_misses (the per-association limit still applies): in a standing scene a missed object is mostly occluded, not gone.
     # report_max_misses_still: 6
-    # The camera counts as standing still in a frame when its motion estimated from the images (image_motion_compensation) moves no image corner by more than this fraction of the image height; without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still. While still, report_max_misses_still and std_measurement_size_still apply.
+    # The camera counts as standing still in a frame when its motion estimated from the images (image_motion_compensation) moves no image corner by more than this fraction of the image height; without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still. While still, report_max_misses_still, std_measurement_size_still and height_line apply.
     # still_camera_motion: 0.005
     # A confirmed track is reported through at most this many unassociated frames per association it has had (rounded down, and never more than report_max_misses, or report_max_misses_still while the camera stands still): a long-established track is bridged longer than a young one, which is more often a false detection; 0 applies report_max_misses to every track.
     # report_misses_per_hit: 0.25

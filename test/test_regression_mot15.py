@@ -19,10 +19,10 @@ from stmot_ros.runner import track_sequence
 # (`stmot track ../shared/mot15 -o r --preset P && stmot eval --gt ../shared/mot15 --results r`):
 # (preset, sequence) -> MOTA, IDF1, HOTA
 MEASURED = {
-    ("default", "TUD-Campus"): (54.9, 66.0, 44.5),
+    ("default", "TUD-Campus"): (54.9, 66.0, 44.0),
     ("default", "TUD-Stadtmitte"): (60.9, 74.6, 46.6),
-    ("default", "ADL-Rundle-6"): (44.2, 50.3, 37.2),
-    ("near-online", "TUD-Campus"): (54.0, 64.9, 44.8),
+    ("default", "ADL-Rundle-6"): (43.8, 50.3, 37.0),
+    ("near-online", "TUD-Campus"): (54.0, 64.9, 44.1),
     ("near-online", "TUD-Stadtmitte"): (63.8, 77.0, 49.1),
 }
 MARGIN = 1.5

@@ -177,25 +177,27 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "boxes as they are.",
         0.1, 10.0),
     "height_line": FieldSpec(
-        "While the camera stands still, learn the line of box height against the image row of the box foot "
-        "from the stream's confident detections (Theil-Sen), and raise a detection to it where the line puts "
-        "a person taller than height_line_min_fraction of the image and the box is under height_line_ratio "
-        "of the line's height: a person near the camera, taller than the detector's largest boxes, found in "
-        "part (the legs, the trunk). Bottom row and centre kept, width scaled with the height; before NMS "
-        "(stmot_ros.core.height_line)."),
+        "While the camera stands still (judged from the images on the last frame, see still_camera_motion; so "
+        "only with an image feature on, spatial or temporal, and image_motion_compensation), learn the line of "
+        "box height against the image row of the box foot from the stream's confident detections (Theil-Sen), "
+        "and before NMS raise a detection to it where the line puts a person taller than both "
+        "height_line_min_fraction of the image and the tallest box it was taught by, and the box is under "
+        "height_line_ratio of the line's height: a person near the camera, beyond the detector's largest "
+        "boxes, of whom it found the legs. Bottom row and centre kept, width scaled with the height. Forgotten "
+        "after 5 frames of camera motion (stmot_ros.core.height_line)."),
     "height_line_ratio": FieldSpec(
         "A box under this fraction of the height line's height at its foot row is raised to it (where "
-        "height_line_min_fraction allows).", 0.0, 1.0),
+        "height_line_min_fraction and the tallest taught box allow).", 0.0, 1.0),
     "height_line_min_fraction": FieldSpec(
-        "Boxes are raised only where the height line's height exceeds this fraction of the image height "
-        "(near the camera); farther away the detector finds whole people, and those who stand shorter "
-        "than the line keep their boxes.", 0.0, 10.0),
+        "Boxes are raised only where the height line's height exceeds this fraction of the image height (and "
+        "the tallest box the line was taught by): near the camera; farther away the detector finds whole "
+        "people, and those who stand shorter than the line keep their boxes.", 0.0, 1.0),
     "height_line_window": FieldSpec(
-        "Number of most recent confident detections the height line is fitted to (from 50; refitted every "
-        "5 frames).", 50, 1e5),
+        "Number of most recent confident detections the height line is fitted to (refitted every 5 frames; the "
+        "fit's cost grows as the square of this).", 50, 2000),
     "height_line_score_quantile": FieldSpec(
         "Detections scoring at or above this quantile of the stream's recent scores teach the height line "
-        "(their feet inside the image).", 0.0, 1.0),
+        "(those inside the image: the feet above its lower edge, the top below its upper one).", 0.0, 1.0),
     "safe_distance": FieldSpec(
         "Radius (m) of the safe-distance circle around the vehicle; detections placed farther are eliminated "
         "(only when a camera model and ego pose are available).", 0.0, 1e5),
@@ -305,7 +307,7 @@ FIELD_SPECS: dict[str, FieldSpec] = {
         "The camera counts as standing still in a frame when its motion estimated from the images "
         "(image_motion_compensation) moves no image corner by more than this fraction of the image height; "
         "without such an estimate (odometry, no image, too few corners) it counts as moving. 0: never still. "
-        "While still, report_max_misses_still and std_measurement_size_still apply.",
+        "While still, report_max_misses_still, std_measurement_size_still and height_line apply.",
         0.0, 1.0),
     "report_misses_per_hit": FieldSpec(
         "A confirmed track is reported through at most this many unassociated frames per association it has had "

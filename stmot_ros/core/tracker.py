@@ -50,7 +50,7 @@ from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import Detections, ScoreQuantiles, clean
 from stmot_ros.core.ego_motion import compensate, ground_velocity, moving_feet, velocity_trust
 from stmot_ros.core.ground_position import size_prior_arrays
-from stmot_ros.core.height_line import HeightLine, raise_short, teaching
+from stmot_ros.core.height_line import FORGET_AFTER_MOVING, HeightLine, near_camera
 from stmot_ros.core.ilda import IncrementalLDA
 from stmot_ros.core.optical_flow import FlowField, grid_scale, horn_schunck, to_flow_grey
 from stmot_ros.core.similarity import fused_similarity
@@ -157,6 +157,7 @@ class Tracker:
         self._next_id = 1
         self._scores = ScoreQuantiles(cfg.score_window)
         self._height_line = HeightLine(cfg.height_line_window)
+        self._moving_frames = 0  # frames in a row the camera was not still (the height line forgets after a few)
         self._ilda = IncrementalLDA(cfg.feature_dim, cfg.ilda_components, cfg.ilda_regularization)
         self._prev_grey: np.ndarray | None = None
         self._prev_flow: np.ndarray | None = None
@@ -222,21 +223,28 @@ class Tracker:
 
     # ------------------------------------------------------------------ 1. clean (detection.clean)
     def _near_camera(self, frame: FrameInput) -> Callable[[Detections], Detections] | None:
-        """While the camera stands still (the last frame's image motion, as for the size noise): the frame's
-        detections with those of people near the camera found in part raised to the height-against-foot-row
-        line, which their confident boxes then teach (:mod:`height_line`); None when ``height_line`` is off,
-        without an image (its height, and the stillness, come from it) or while the camera moves."""
+        """While the camera stands still (judged on the last frame's image motion: this step comes before the
+        frame's own estimate): the frame's detections with those of people near the camera found in part
+        raised to the height-against-foot-row line, which the confident boxes then teach
+        (:func:`height_line.near_camera`); None when ``height_line`` is off, without an image (its height, and
+        the stillness, come from it) or while the camera moves; a camera that moved for
+        :data:`~height_line.FORGET_AFTER_MOVING` frames in a row may look at other ground, so the line is
+        forgotten then."""
         cfg = self.config
-        if not cfg.height_line or frame.image is None or not self._camera_still:
+        if not cfg.height_line or frame.image is None:
             return None
+        if not self._camera_still:
+            self._moving_frames += 1
+            if self._moving_frames >= FORGET_AFTER_MOVING:
+                self._height_line.clear()
+            return None
+        self._moving_frames = 0
         image_height = frame.image.shape[0]
 
         def adjust(dets: Detections) -> Detections:
-            boxes = raise_short(dets.boxes, self._height_line, image_height, cfg.height_line_ratio,
-                                cfg.height_line_min_fraction)
-            teach = teaching(dets.boxes, dets.scores, self._scores.quantile(cfg.height_line_score_quantile),
-                             image_height)
-            self._height_line.add(dets.boxes[teach, 1] + dets.boxes[teach, 3], dets.boxes[teach, 3])
+            boxes = near_camera(self._height_line, dets.boxes, dets.scores,
+                                self._scores.quantile(cfg.height_line_score_quantile), image_height,
+                                cfg.height_line_ratio, cfg.height_line_min_fraction)
             return Detections(boxes, dets.scores, dets.labels)
         return adjust
 

@@ -68,8 +68,12 @@ def test_the_height_line_is_on_by_default_and_off_on_a_vehicle() -> None:
     assert preset("default").height_line and preset("near-online").height_line
     assert not preset("vehicle").height_line
     assert from_mapping({"height_line_window": 50}).height_line_window == 50
-    with pytest.raises(ConfigError, match=r"height_line_window: 49 is outside \[50, 100000.0\]"):
+    with pytest.raises(ConfigError, match=r"height_line_window: 49 is outside \[50, 2000\]"):
         from_mapping({"height_line_window": 49})
+    with pytest.raises(ConfigError, match=r"height_line_window: 2001 is outside \[50, 2000\]"):
+        from_mapping({"height_line_window": 2001})
+    with pytest.raises(ConfigError, match=r"height_line_min_fraction: 1.5 is outside \[0.0, 1.0\]"):
+        from_mapping({"height_line_min_fraction": 1.5})
 
 
 def test_association_rule_is_gate_or_paper() -> None:

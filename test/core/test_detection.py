@@ -130,16 +130,17 @@ def test_clean_floors_the_quantiles_at_a_negative_minimum() -> None:
     assert dict(zip(dets.scores.tolist(), high.tolist())) == {-0.5: False, -0.2: True, 0.3: True}
 
 
-def test_clean_adjusts_the_confident_boxes_before_the_nms() -> None:
-    cfg = TrackerConfig(adaptive_confidence=False, min_confidence=1.0, nms_iou=0.5)
+def test_clean_adjusts_the_kept_boxes_between_the_low_threshold_and_the_nms() -> None:
+    cfg = TrackerConfig(adaptive_confidence=True, min_confidence=1.0, low_score_quantile=0.5,
+                        high_score_quantile=1.0, nms_iou=0.5)
     seen = []
 
-    def widen(dets: Detections) -> Detections:  # box 4 (x 90) made to cover box 1's place: the NMS drops it
+    def move(dets: Detections) -> Detections:  # box 0 (score 5) moved off box 1: the NMS keeps both
         seen.append(dets.scores.tolist())
         boxes = dets.boxes.copy()
-        boxes[dets.scores == 2.0] = [2.0, 0.0, 10.0, 10.0]
+        boxes[dets.scores == 5.0] = [50.0, 0.0, 10.0, 10.0]
         return Detections(boxes, dets.scores, dets.labels)
 
-    dets, _ = clean(_frame(), ScoreQuantiles(10), cfg, adjust=widen)
-    assert seen == [[5.0, 6.0, 2.0]]  # after the validity and score filters
-    assert dets.boxes[:, 0].tolist() == [2.0]
+    dets, _ = clean(_frame(), ScoreQuantiles(10), cfg, adjust=move)
+    assert seen == [[5.0, 6.0]]  # the stream's median 5 dropped score 2 first
+    assert sorted(dets.boxes[:, 0].tolist()) == [2.0, 50.0]

@@ -495,11 +495,12 @@ def test_in_a_standing_scene_the_filtered_size_follows_the_detections_less() -> 
     assert np.array_equal(boxes(MultiClassTracker(base)), still)
 
 
-def _near_camera_scene(frames: int, near_from: int) -> list[tuple[np.ndarray, Detections]]:
+def _near_camera_scene(frames: int, near_from: int, moving: range = range(0)) -> list[tuple[np.ndarray, Detections]]:
     """A standing camera (one textured background, 240 rows): three people walking towards it at the left,
     their feet 2 rows lower each frame from rows 120, 135 and 150, their heights on the line h = row - 100,
     and from frame ``near_from`` on a person near the camera at the right detected as legs only: a 20 x 60 box
-    with its foot at row 235, where the line says 135 px (over half the image, and 60 < 0.8 * 135)."""
+    with its foot at row 235, where the line says 135 px (over half the image and the tallest box taught, 128
+    px, and 60 < 0.8 * 135). In the ``moving`` frames the camera pans 6 px a frame (then stands again)."""
     rng = np.random.default_rng(3)
     background = rng.integers(60, 200, size=(H, W, 3)).astype(np.uint8)
     out = []
@@ -509,7 +510,8 @@ def _near_camera_scene(frames: int, near_from: int) -> list[tuple[np.ndarray, De
         boxes = [[10.0 + 90.0 * i, f - h, 0.4 * h, h] for i, (f, h) in enumerate(zip(feet, heights))]
         if k >= near_from:
             boxes.append([400.0, 175.0, 20.0, 60.0])
-        out.append((background, Detections(np.array(boxes), np.full(len(boxes), 50.0))))
+        pan = 6 * (min(k, moving.stop - 1) - moving.start + 1) if len(moving) and k >= moving.start else 0
+        out.append((np.roll(background, pan, axis=1), Detections(np.array(boxes), np.full(len(boxes), 50.0))))
     return out
 
 
@@ -528,8 +530,9 @@ def test_a_person_near_a_standing_camera_detected_in_part_is_reported_at_the_lin
     """The line is learnt from the people farther away while the camera stands still; the legs box near the
     camera is raised to it (135 px, width 20 * 2.25, bottom row and centre kept) before tracking, so the track
     is born and reported at that size. A moving camera (still_camera_motion 0), a frame without an image, or
-    height_line off leave the legs box; a reconfigured window forgets the line; the node's multi-class
-    tracker raises it as the tracker does."""
+    height_line off leave the legs box; a reconfigured window or a reset forgets the line, and so does a camera
+    that moved for 5 frames in a row (not one that moved for 3); the node's multi-class tracker raises it as the
+    tracker does."""
     base = preset("default")
     assert (base.height_line, base.height_line_ratio, base.height_line_min_fraction) == (True, 0.8, 0.5)
     scene = _near_camera_scene(40, near_from=25)
@@ -541,6 +544,10 @@ def test_a_person_near_a_standing_camera_detected_in_part_is_reported_at_the_lin
     assert np.allclose(_near_box(Tracker(base.replace(height_line=False)), scene), legs)
     assert np.allclose(_near_box(Tracker(base.replace(spatial=False)), scene, images=False), legs)
     assert np.allclose(_near_box(Tracker(base.replace(height_line_min_fraction=0.6)), scene), legs)  # 135 < 144
+    assert np.allclose(_near_box(Tracker(base.replace(height_line_ratio=0.4)), scene), legs)  # 60 > 0.4 * 135
+    assert np.allclose(_near_box(Tracker(base), scene, change=lambda t, k: t.reset() if k == 24 else None), legs)
+    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 24))), legs)
+    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 21))), raised)
     other = base.replace(height_line_window=300)
     forget = lambda t, k: t.reconfigure(other) if k == 24 else None  # noqa: E731
     assert np.allclose(_near_box(Tracker(base), scene, change=forget), legs)
