@@ -70,13 +70,13 @@ stmot_node:
     # min_box_height: 0.0
     # Each detection box's width is multiplied by this about its centre before NMS and tracking, so tracks are matched and reported with the scaled boxes; for a detector whose boxes are wider than the objects by a steady factor (a lidar detector's 3D boxes projected to the image: PointRCNN's pedestrians are 1.56 times their labelled width on KITTI). The cross-class suppression compares the boxes as detected. 1 leaves the boxes as they are.
     # box_width_scale: 1.0
-    # While the camera stands still (judged from the images on the last frame, see still_camera_motion; so only with an image feature on, spatial or temporal, and image_motion_compensation), learn the line of box height against the image row of the box foot from the stream's confident detections (Theil-Sen), and before NMS raise a detection to it where the line puts a person taller than both height_line_min_fraction of the image and the tallest box it was taught by, and the box is under height_line_ratio of the line's height: a person near the camera, beyond the detector's largest boxes, of whom it found the legs. Bottom row and centre kept, width scaled with the height. Forgotten after 5 frames of camera motion (stmot_ros.core.height_line).
+    # Raise detections of people near a standing camera that the detector found only in part (their legs) to a whole person's height at that foot row. While the camera stands still, a line of box height against foot row is learnt (Theil-Sen) from the confident detections; before NMS a box under height_line_ratio of the line is raised to it where the line exceeds both height_line_min_fraction of the image and the tallest box it learnt from (bottom row and centre kept, width scaled). Needs images (spatial or temporal) and image_motion_compensation: stillness comes from the previous frame's image motion (still_camera_motion). Forgotten after 5 moving frames in a row (stmot_ros.core.height_line).
     # height_line: true
     # A box under this fraction of the height line's height at its foot row is raised to it (where height_line_min_fraction and the tallest taught box allow).
     # height_line_ratio: 0.8
     # Boxes are raised only where the height line's height exceeds this fraction of the image height (and the tallest box the line was taught by): near the camera; farther away the detector finds whole people, and those who stand shorter than the line keep their boxes.
     # height_line_min_fraction: 0.5
-    # Number of most recent confident detections the height line is fitted to (refitted every 5 frames; the fit's cost grows as the square of this).
+    # Number of most recent confident detections the height line is fitted to: first fitted once 50 have come, then refitted every 5 frames that bring confident detections; the fit's cost grows as the square of this.
     # height_line_window: 400
     # Detections scoring at or above this quantile of the stream's recent scores teach the height line (those inside the image: the feet above its lower edge, the top below its upper one).
     # height_line_score_quantile: 0.5

@@ -148,6 +148,8 @@ class Tracker:
                 self._camera_motion = camera_motion.ImageMotion(config.image_motion_width)
             if old.height_line_window != config.height_line_window:
                 self._height_line = HeightLine(config.height_line_window)
+            elif config.height_line and not old.height_line:  # the camera may have moved while it was off
+                self._height_line.clear()
 
     def reset(self) -> None:
         """Forget every track and all stream statistics (e.g. when time jumps backwards)."""

@@ -530,9 +530,9 @@ def test_a_person_near_a_standing_camera_detected_in_part_is_reported_at_the_lin
     """The line is learnt from the people farther away while the camera stands still; the legs box near the
     camera is raised to it (135 px, width 20 * 2.25, bottom row and centre kept) before tracking, so the track
     is born and reported at that size. A moving camera (still_camera_motion 0), a frame without an image, or
-    height_line off leave the legs box; a reconfigured window or a reset forgets the line, and so does a camera
-    that moved for 5 frames in a row (not one that moved for 3); the node's multi-class tracker raises it as the
-    tracker does."""
+    height_line off leave the legs box; a reconfigured window, a reset or switching it off and on forgets the
+    line, and so does a camera that moved for 5 frames in a row (not one that moved for 4); the node's
+    multi-class tracker raises it as the tracker does."""
     base = preset("default")
     assert (base.height_line, base.height_line_ratio, base.height_line_min_fraction) == (True, 0.8, 0.5)
     scene = _near_camera_scene(40, near_from=25)
@@ -546,8 +546,11 @@ def test_a_person_near_a_standing_camera_detected_in_part_is_reported_at_the_lin
     assert np.allclose(_near_box(Tracker(base.replace(height_line_min_fraction=0.6)), scene), legs)  # 135 < 144
     assert np.allclose(_near_box(Tracker(base.replace(height_line_ratio=0.4)), scene), legs)  # 60 > 0.4 * 135
     assert np.allclose(_near_box(Tracker(base), scene, change=lambda t, k: t.reset() if k == 24 else None), legs)
-    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 24))), legs)
-    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 21))), raised)
+    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 23))), legs)
+    assert np.allclose(_near_box(Tracker(base), _near_camera_scene(40, 25, moving=range(18, 22))), raised)
+    off = base.replace(height_line=False)
+    toggle = lambda t, k: t.reconfigure(off if k == 21 else base) if k in (21, 24) else None  # noqa: E731
+    assert np.allclose(_near_box(Tracker(base), scene, change=toggle), legs)  # switched on again: learnt anew
     other = base.replace(height_line_window=300)
     forget = lambda t, k: t.reconfigure(other) if k == 24 else None  # noqa: E731
     assert np.allclose(_near_box(Tracker(base), scene, change=forget), legs)
