@@ -15,6 +15,9 @@ Choices beyond the paper (each switchable in :class:`TrackerConfig`, scored in d
 * while the images show the camera standing still, the Kalman filter takes a detection's width and height as
   measured less steadily than its centre (``std_measurement_size_still``), so the reported size follows the
   detector's jitter less;
+* while the images show the camera standing still, the detections of people near it found only in part (their
+  legs: beyond the detector's largest boxes) raised to the height the stream's confident boxes give a person at
+  that foot row (``height_line``, :mod:`height_line`);
 * ``box_width_scale``: detection boxes narrowed (or widened) about their centres before NMS, for a detector whose
   boxes are steadily wider than the objects (a lidar detector's 3D boxes projected to the image);
 * early confirmation of tracks whose detections score in the top quantile of the stream;
