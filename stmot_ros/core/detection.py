@@ -131,6 +131,23 @@ def valid_mask(dets: Detections, min_height: float = 0.0) -> np.ndarray:
         return finite & (b[:, 2] > 0) & (b[:, 3] > 0) & (b[:, 3] >= min_height)
 
 
+def ring_put(ring: np.ndarray, next_: int, count: int, values: np.ndarray) -> tuple[int, int]:
+    """Write ``values`` (rows along axis 0) into the ring buffer ``ring`` at ``next_`` (overwriting the oldest;
+    only the last ``len(ring)`` when there are more); returns the new (next, count) for ``count`` valid rows."""
+    n, w = len(values), len(ring)
+    if n >= w:
+        ring[:] = values[-w:]
+        return 0, w
+    end = next_ + n
+    if end <= w:
+        ring[next_:end] = values
+    else:
+        split = w - next_
+        ring[next_:] = values[:split]
+        ring[:n - split] = values[split:]
+    return end % w, min(count + n, w)
+
+
 class ScoreQuantiles:
     """Running quantiles of the last ``window`` detection scores of one stream (see the module docstring).
 
@@ -146,22 +163,9 @@ class ScoreQuantiles:
         self._cache: dict[float, float] = {}
 
     def add(self, scores: np.ndarray) -> None:
-        n, w = len(scores), len(self._ring)
-        if not n:
+        if not len(scores):
             return
-        if n >= w:
-            self._ring[:] = scores[-w:]
-            self._next, self._count = 0, w
-        else:
-            end = self._next + n
-            if end <= w:
-                self._ring[self._next:end] = scores
-            else:
-                split = w - self._next
-                self._ring[self._next:] = scores[:split]
-                self._ring[:n - split] = scores[split:]
-            self._next = end % w
-            self._count = min(self._count + n, w)
+        self._next, self._count = ring_put(self._ring, self._next, self._count, scores)
         self._sorted = None
         self._cache.clear()
 

@@ -28,6 +28,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import theilslopes
 
+from stmot_ros.core.detection import ring_put
+
 MIN_POINTS = 50
 """Detections learnt before the line is fitted and used."""
 
@@ -45,8 +47,7 @@ class HeightLine:
     and while the fit's slope is not positive (no ground seen in perspective)."""
 
     def __init__(self, window: int) -> None:
-        self._rows = np.empty(window, dtype=np.float64)
-        self._heights = np.empty(window, dtype=np.float64)
+        self._points = np.empty((window, 2), dtype=np.float64)  # (foot row, height) px, a ring buffer
         self._count = 0
         self._next = 0
         self._frames_since_fit = 0
@@ -63,22 +64,18 @@ class HeightLine:
     def add(self, foot_rows: np.ndarray, heights: np.ndarray) -> None:
         """One frame's detections (foot rows and heights, px) into the window; refits the line when it has
         none yet and enough points, else every :data:`REFIT_EVERY` calls that bring points."""
-        rows = np.asarray(foot_rows, dtype=np.float64).reshape(-1)
-        hs = np.asarray(heights, dtype=np.float64).reshape(-1)
-        if not len(rows):
+        points = np.stack([np.asarray(foot_rows, dtype=np.float64).reshape(-1),
+                           np.asarray(heights, dtype=np.float64).reshape(-1)], axis=1)
+        if not len(points):
             return
-        w = len(self._rows)
-        for r, h in zip(rows[-w:], hs[-w:]):
-            self._rows[self._next], self._heights[self._next] = r, h
-            self._next = (self._next + 1) % w
-        self._count = min(self._count + len(rows), w)
+        self._next, self._count = ring_put(self._points, self._next, self._count, points)
         self._frames_since_fit += 1
         if self._count >= MIN_POINTS and (self.slope is None or self._frames_since_fit >= REFIT_EVERY):
             self._fit()
 
     def _fit(self) -> None:
         self._frames_since_fit = 0
-        rows, hs = self._rows[:self._count], self._heights[:self._count]
+        rows, hs = self._points[:self._count, 0], self._points[:self._count, 1]
         self.tallest = float(hs.max())
         if np.ptp(rows) <= 0.0:
             self.slope = self.intercept = None

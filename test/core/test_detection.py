@@ -5,7 +5,7 @@ import numpy as np
 
 from stmot_ros.core.config import TrackerConfig
 from stmot_ros.core.detection import (Detections, ScoreQuantiles, clean, cross_class_keep, iou_matrix, nms,
-                                      scale_widths, valid_mask)
+                                      ring_put, scale_widths, valid_mask)
 
 
 def test_iou_hand_computed() -> None:
@@ -144,3 +144,13 @@ def test_clean_adjusts_the_kept_boxes_between_the_low_threshold_and_the_nms() ->
     dets, _ = clean(_frame(), ScoreQuantiles(10), cfg, adjust=move)
     assert seen == [[5.0, 6.0]]  # the stream's median 5 dropped score 2 first
     assert sorted(dets.boxes[:, 0].tolist()) == [2.0, 50.0]
+
+
+def test_ring_put_wraps_and_keeps_the_newest_rows() -> None:
+    ring = np.zeros((4, 2))
+    nxt, count = ring_put(ring, 0, 0, np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]))
+    assert (nxt, count) == (3, 3)
+    nxt, count = ring_put(ring, nxt, count, np.array([[4.0, 4.0], [5.0, 5.0]]))  # wraps: 5 over the oldest
+    assert (nxt, count) == (1, 4) and ring[:, 0].tolist() == [5.0, 2.0, 3.0, 4.0]
+    nxt, count = ring_put(ring, nxt, count, np.arange(12.0).reshape(6, 2))  # more than fit: the last 4
+    assert (nxt, count) == (0, 4) and ring[:, 0].tolist() == [4.0, 6.0, 8.0, 10.0]
